@@ -1,0 +1,1 @@
+"""Datasets -> MCAP through the contract in `data_schemas`."""

@@ -1,0 +1,201 @@
+"""Typed `Frame`s from an MCAP: colour with its associated depth, calibration, ground truth, instances.
+
+Two passes keep host memory bounded: the first reads only timestamps and computes the association
+(TUM-style, one-to-one), the second streams messages in log-time order and emits each colour frame as
+soon as its partners have arrived, so only a few frames are ever buffered.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import OrderedDict
+from typing import Iterator
+
+import cv2
+import numpy as np
+
+from . import topics as T
+from .association import associate, nearest_within
+from .errors import ContractError
+from .json_messages import decode_instance_classes
+from .messages import (decode_calibration, decode_confidence, decode_depth, decode_instance_image, decode_pose)
+from .reader import McapFile
+from .records import CameraIntrinsics, Frame
+
+DEFAULT_DEPTH_MAX_DT_NS = 20_000_000
+DEFAULT_GT_MAX_DT_NS = 10_000_000
+
+
+def decode_color(data: bytes, where: str) -> np.ndarray:
+    img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_COLOR)
+    if img is None:
+        raise ContractError(f"{where}: colour image does not decode (corrupt PNG/JPEG)")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+class FrameSource:
+    """Iterate the frames of a recording. `len()` is known after construction (first pass)."""
+
+    def __init__(self, path: str | os.PathLike, *, depth_max_dt_ns: int = DEFAULT_DEPTH_MAX_DT_NS,
+                 gt_max_dt_ns: int = DEFAULT_GT_MAX_DT_NS, start_ns: int | None = None, end_ns: int | None = None,
+                 every: int = 1, load_depth: bool = True, load_instances: bool = True) -> None:
+        self.file = McapFile(path)
+        self.path = self.file.path
+        available = self.file.topics()
+        if T.COLOR_IMAGE not in available:
+            have = ", ".join(sorted(available)) or "no channels"
+            raise ContractError(f"{self.path}: no colour channel {T.COLOR_IMAGE} (the file has: {have})")
+        if T.COLOR_CALIBRATION not in available:
+            raise ContractError(f"{self.path}: no calibration channel {T.COLOR_CALIBRATION} for the colour camera")
+        if every < 1:
+            raise ValueError("every must be >= 1")
+        self.metadata = self.file.metadata().get(T.RECORDING_METADATA, {})
+        self._load_depth = load_depth and T.DEPTH_IMAGE in available
+        self._load_instances = load_instances and T.INSTANCE_IMAGE in available
+        self._has_gt = T.GT_POSE in available
+        self._has_confidence = self._load_depth and T.DEPTH_CONFIDENCE in available
+        self._first_pass(start_ns, end_ns, every, depth_max_dt_ns, gt_max_dt_ns)
+
+    def _first_pass(self, start_ns, end_ns, every, depth_dt, gt_dt) -> None:
+        wanted = [T.COLOR_IMAGE, T.DEPTH_IMAGE, T.GT_POSE, T.INSTANCE_IMAGE, T.COLOR_CALIBRATION,
+                  T.DEPTH_CALIBRATION, T.INSTANCE_CLASSES]
+        stamps: dict[str, list[int]] = {t: [] for t in wanted}
+        self._calib: dict[str, list[tuple[int, CameraIntrinsics]]] = {T.COLOR_CALIBRATION: [], T.DEPTH_CALIBRATION: []}
+        self._classes: list[tuple[int, dict[int, str]]] = []
+        for schema, channel, message in self.file._raw_iter(wanted):
+            stamps[channel.topic].append(message.log_time)
+            if channel.topic in self._calib:
+                msg = self.file._decode(schema, channel, message.data)
+                self._calib[channel.topic].append((message.log_time, decode_calibration(msg)))
+            elif channel.topic == T.INSTANCE_CLASSES:
+                self._classes.append((message.log_time, decode_instance_classes(self.file._decode(schema, channel,
+                                                                                                  message.data))))
+        if not self._calib[T.COLOR_CALIBRATION]:
+            raise ContractError(f"{self.path}: calibration channel {T.COLOR_CALIBRATION} has no messages")
+        color = np.array(stamps[T.COLOR_IMAGE], dtype=np.int64)
+        if len(color) == 0:
+            raise ContractError(f"{self.path}: the colour channel {T.COLOR_IMAGE} has no messages")
+        if np.any(np.diff(color) <= 0):
+            bad = int(np.argmax(np.diff(color) <= 0)) + 1
+            raise ContractError(f"{self.path}: colour timestamps not strictly increasing at message {bad} "
+                                f"(t={color[bad]} ns)")
+        keep = np.ones(len(color), dtype=bool)
+        if start_ns is not None:
+            keep &= color >= start_ns
+        if end_ns is not None:
+            keep &= color <= end_ns
+        selected = np.flatnonzero(keep)[::every]
+        self.all_color_ns = color
+        self.color_ns = color[selected]
+        self.depth_for: dict[int, int] = {}
+        if self._load_depth:
+            depth = np.array(stamps[T.DEPTH_IMAGE], dtype=np.int64)
+            for i, j in associate(color, depth, depth_dt):
+                self.depth_for[int(color[i])] = int(depth[j])
+        self.gt_for: dict[int, int] = {}
+        if self._has_gt:
+            gt = np.array(sorted(stamps[T.GT_POSE]), dtype=np.int64)
+            idx = nearest_within(self.color_ns, gt, gt_dt)
+            self.gt_for = {int(c): int(gt[k]) for c, k in zip(self.color_ns, idx) if k >= 0}
+        self.instances_at: set[int] = set()
+        if self._load_instances:
+            self.instances_at = set(stamps[T.INSTANCE_IMAGE]) & set(int(c) for c in self.color_ns)
+        self.depth_pairs = sum(1 for c in self.color_ns if int(c) in self.depth_for)
+
+    def __len__(self) -> int:
+        return len(self.color_ns)
+
+    def _intrinsics_at(self, topic: str, t: int) -> CameraIntrinsics | None:
+        entries = self._calib.get(topic, [])
+        if not entries:
+            return None
+        best = entries[0][1]
+        for ts, intr in entries:
+            if ts <= t:
+                best = intr
+        return best
+
+    def _classes_at(self, t: int) -> dict[int, str] | None:
+        best = None
+        for ts, classes in self._classes:
+            if ts <= t or best is None:
+                best = classes
+        return best
+
+    def __iter__(self) -> Iterator[Frame]:
+        if len(self.color_ns) == 0:
+            return
+        selected = set(int(c) for c in self.color_ns)
+        need_depth = {self.depth_for[c]: c for c in selected if c in self.depth_for}
+        need_gt: dict[int, list[int]] = {}
+        for c, g in self.gt_for.items():
+            need_gt.setdefault(g, []).append(c)
+        pending: "OrderedDict[int, dict]" = OrderedDict((int(c), {}) for c in self.color_ns)
+        topics = [T.COLOR_IMAGE]
+        if self._load_depth:
+            topics.append(T.DEPTH_IMAGE)
+            if self._has_confidence:
+                topics.append(T.DEPTH_CONFIDENCE)
+        if self._has_gt:
+            topics.append(T.GT_POSE)
+        if self._load_instances:
+            topics.append(T.INSTANCE_IMAGE)
+        margin = max(DEFAULT_DEPTH_MAX_DT_NS, DEFAULT_GT_MAX_DT_NS) * 5
+        lo, hi = int(self.color_ns[0]) - margin, int(self.color_ns[-1]) + margin
+        index = 0
+        for msg in self.file.messages(topics, start_ns=max(lo, 0), end_ns=hi):
+            t = msg.log_time_ns
+            if msg.topic == T.COLOR_IMAGE and t in pending:
+                pending[t]["rgb"] = decode_color(msg.message.data, f"{self.path}: colour at t={t} ns")
+            elif msg.topic == T.DEPTH_IMAGE and t in need_depth:
+                pending[need_depth[t]]["depth"] = decode_depth(msg.message)
+            elif msg.topic == T.DEPTH_CONFIDENCE and t in need_depth:
+                pending[need_depth[t]]["confidence"] = decode_confidence(msg.message)
+            elif msg.topic == T.GT_POSE and t in need_gt:
+                for c in need_gt.pop(t):
+                    pending[c]["gt"] = decode_pose(msg.message)
+            elif msg.topic == T.INSTANCE_IMAGE and t in self.instances_at and t in pending:
+                pending[t]["instances"] = decode_instance_image(msg.message)
+            while pending:
+                c, parts = next(iter(pending.items()))
+                if not self._complete(c, parts):
+                    break
+                pending.popitem(last=False)
+                yield self._frame(index, c, parts)
+                index += 1
+        for c, parts in pending.items():  # partners missing from the file: emit what there is
+            if "rgb" not in parts:
+                raise ContractError(f"{self.path}: colour message at t={c} ns could not be read")
+            yield self._frame(index, c, parts)
+            index += 1
+
+    def _complete(self, c: int, parts: dict) -> bool:
+        if "rgb" not in parts:
+            return False
+        if c in self.depth_for and "depth" not in parts:
+            return False
+        if self._has_confidence and c in self.depth_for and "confidence" not in parts:
+            return False
+        if c in self.gt_for and "gt" not in parts:
+            return False
+        if c in self.instances_at and "instances" not in parts:
+            return False
+        return True
+
+    def _frame(self, index: int, c: int, parts: dict) -> Frame:
+        intr = self._intrinsics_at(T.COLOR_CALIBRATION, c)
+        rgb = parts["rgb"]
+        if (rgb.shape[1], rgb.shape[0]) != (intr.width, intr.height):
+            raise ContractError(f"{self.path}: colour image at t={c} ns is {rgb.shape[1]}x{rgb.shape[0]} but its "
+                                f"calibration says {intr.width}x{intr.height}")
+        depth = parts.get("depth")
+        depth_intr = None
+        if depth is not None:
+            depth_intr = self._intrinsics_at(T.DEPTH_CALIBRATION, c) or intr
+            if (depth.shape[1], depth.shape[0]) != (depth_intr.width, depth_intr.height):
+                depth_intr = depth_intr.scaled(depth.shape[1], depth.shape[0])
+        instances = parts.get("instances")
+        return Frame(index=index, timestamp_ns=c, rgb=rgb, intrinsics=intr, depth=depth, depth_intrinsics=depth_intr,
+                     depth_timestamp_ns=self.depth_for.get(c) if depth is not None else None,
+                     depth_confidence=parts.get("confidence"), gt_T_world_camera=parts.get("gt"),
+                     instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None)

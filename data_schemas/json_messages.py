@@ -1,0 +1,175 @@
+"""Our own message types (no Foxglove schema fits), as JSON with an embedded JSON Schema.
+
+Encoding is canonical (sorted keys, fixed separators, floats rounded to fixed digits) so that the same
+values always give the same bytes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict
+from typing import Any
+
+from .errors import ContractError
+from .records import ChangeEvent, ImuSample, ObjectState, SeatAnswer
+
+_VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
+_NULLABLE_NUM = {"type": ["number", "null"]}
+
+_OBJECT_STATE = {
+    "type": "object",
+    "properties": {
+        "object_id": {"type": "integer"}, "class_name": {"type": "string"},
+        "state": {"type": "string", "enum": ["RECENT", "RETAINED", "REMOVED"]},
+        "confidence": {"type": "number"}, "position": _VEC3, "box_min": _VEC3, "box_max": _VEC3,
+        "first_seen_ns": {"type": "integer"}, "last_seen_ns": {"type": "integer"},
+        "distance_m": _NULLABLE_NUM, "bearing_deg": _NULLABLE_NUM,
+    },
+    "required": ["object_id", "class_name", "state", "confidence", "position"],
+}
+_EVENT = {
+    "type": "object",
+    "properties": {
+        "timestamp_ns": {"type": "integer"}, "object_id": {"type": "integer"}, "class_name": {"type": "string"},
+        "kind": {"type": "string", "enum": ["appeared", "left_view", "reappeared", "removed", "moved"]},
+        "position": {"type": ["array", "null"], "items": {"type": "number"}}, "detail": {"type": "string"},
+    },
+    "required": ["timestamp_ns", "object_id", "class_name", "kind"],
+}
+_SEAT = {
+    "type": "object",
+    "properties": {
+        "seat_id": {"type": "integer"}, "class_name": {"type": "string"},
+        "status": {"type": "string", "enum": ["free", "occupied", "unknown"]}, "position": _VEC3,
+        "distance_m": _NULLABLE_NUM, "bearing_deg": _NULLABLE_NUM,
+        "occupant_ids": {"type": "array", "items": {"type": "integer"}},
+    },
+    "required": ["seat_id", "class_name", "status", "position"],
+}
+
+JSON_SCHEMAS: dict[str, dict[str, Any]] = {
+    "scenevggt.ObjectStates": {
+        "title": "scenevggt.ObjectStates", "type": "object",
+        "properties": {"timestamp_ns": {"type": "integer"}, "block_index": {"type": "integer"},
+                       "objects": {"type": "array", "items": _OBJECT_STATE}},
+        "required": ["timestamp_ns", "objects"],
+    },
+    "scenevggt.ChangeEvents": {
+        "title": "scenevggt.ChangeEvents", "type": "object",
+        "properties": {"timestamp_ns": {"type": "integer"}, "events": {"type": "array", "items": _EVENT}},
+        "required": ["timestamp_ns", "events"],
+    },
+    "scenevggt.SeatAnswers": {
+        "title": "scenevggt.SeatAnswers", "type": "object",
+        "properties": {"timestamp_ns": {"type": "integer"}, "seats": {"type": "array", "items": _SEAT}},
+        "required": ["timestamp_ns", "seats"],
+    },
+    "scenevggt.InstanceClasses": {
+        "title": "scenevggt.InstanceClasses", "description": "instance id -> COCO class name",
+        "type": "object",
+        "properties": {"timestamp_ns": {"type": "integer"},
+                       "classes": {"type": "object", "additionalProperties": {"type": "string"}}},
+        "required": ["timestamp_ns", "classes"],
+    },
+    "scenevggt.Imu": {
+        "title": "scenevggt.Imu", "type": "object",
+        "properties": {"timestamp_ns": {"type": "integer"}, "linear_acceleration": _VEC3,
+                       "angular_velocity": {"type": ["array", "null"], "items": {"type": "number"}}},
+        "required": ["timestamp_ns", "linear_acceleration"],
+    },
+    "scenevggt.Diagnostics": {
+        "title": "scenevggt.Diagnostics",
+        "description": "stage timings and memory; wall-clock based, NOT deterministic, ignored by diff",
+        "type": "object",
+        "properties": {"timestamp_ns": {"type": "integer"}},
+        "additionalProperties": True,
+    },
+}
+
+_DIGITS = 9
+
+
+def _canonical(value: Any) -> Any:
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return None
+        return round(value, _DIGITS) + 0.0
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if hasattr(value, "item"):  # numpy scalar
+        return _canonical(value.item())
+    return value
+
+
+def encode_json(payload: dict[str, Any]) -> bytes:
+    return json.dumps(_canonical(payload), sort_keys=True, separators=(",", ":")).encode()
+
+
+def decode_json(data: bytes, where: str = "message") -> dict[str, Any]:
+    try:
+        return json.loads(data)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise ContractError(f"{where}: not valid JSON ({exc})") from None
+
+
+def _vec(v) -> tuple[float, float, float] | None:
+    return None if v is None else tuple(float(x) for x in v)
+
+
+def object_states_message(timestamp_ns: int, objects: list[ObjectState], block_index: int | None = None) -> dict:
+    msg = {"timestamp_ns": int(timestamp_ns), "objects": [asdict(o) for o in objects]}
+    if block_index is not None:
+        msg["block_index"] = int(block_index)
+    return msg
+
+
+def decode_object_states(msg: dict) -> list[ObjectState]:
+    out = []
+    for o in msg.get("objects", []):
+        out.append(ObjectState(
+            object_id=int(o["object_id"]), class_name=o["class_name"], state=o["state"],
+            confidence=float(o["confidence"]), position=_vec(o["position"]),
+            box_min=_vec(o.get("box_min", o["position"])), box_max=_vec(o.get("box_max", o["position"])),
+            first_seen_ns=int(o.get("first_seen_ns", 0)), last_seen_ns=int(o.get("last_seen_ns", 0)),
+            distance_m=o.get("distance_m"), bearing_deg=o.get("bearing_deg")))
+    return out
+
+
+def change_events_message(timestamp_ns: int, events: list[ChangeEvent]) -> dict:
+    return {"timestamp_ns": int(timestamp_ns), "events": [asdict(e) for e in events]}
+
+
+def decode_change_events(msg: dict) -> list[ChangeEvent]:
+    return [ChangeEvent(int(e["timestamp_ns"]), int(e["object_id"]), e["class_name"], e["kind"],
+                        _vec(e.get("position")), e.get("detail", "")) for e in msg.get("events", [])]
+
+
+def seat_answers_message(timestamp_ns: int, seats: list[SeatAnswer]) -> dict:
+    return {"timestamp_ns": int(timestamp_ns), "seats": [asdict(s) for s in seats]}
+
+
+def decode_seat_answers(msg: dict) -> list[SeatAnswer]:
+    return [SeatAnswer(int(s["seat_id"]), s["class_name"], s["status"], _vec(s["position"]), s.get("distance_m"),
+                       s.get("bearing_deg"), [int(i) for i in s.get("occupant_ids", [])])
+            for s in msg.get("seats", [])]
+
+
+def instance_classes_message(timestamp_ns: int, classes: dict[int, str]) -> dict:
+    return {"timestamp_ns": int(timestamp_ns), "classes": {str(k): v for k, v in sorted(classes.items())}}
+
+
+def decode_instance_classes(msg: dict) -> dict[int, str]:
+    return {int(k): v for k, v in msg.get("classes", {}).items()}
+
+
+def imu_message(sample: ImuSample) -> dict:
+    return {"timestamp_ns": sample.timestamp_ns, "linear_acceleration": list(sample.linear_acceleration),
+            "angular_velocity": None if sample.angular_velocity is None else list(sample.angular_velocity)}
+
+
+def decode_imu(msg: dict) -> ImuSample:
+    av = msg.get("angular_velocity")
+    return ImuSample(int(msg["timestamp_ns"]), _vec(msg["linear_acceleration"]), _vec(av))

@@ -1,0 +1,93 @@
+"""Every topic name of the MCAP contract, and which schema each one carries.
+
+Nothing else in the project spells a topic string: import the constants from here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+# --- input side (converters, recorders, synthetic scene) -------------------------------------------
+COLOR_IMAGE = "/camera/rgb/image"
+COLOR_CALIBRATION = "/camera/rgb/calibration"
+DEPTH_IMAGE = "/camera/depth/image"
+DEPTH_CALIBRATION = "/camera/depth/calibration"
+DEPTH_CONFIDENCE = "/camera/depth/confidence"
+IMU = "/imu"
+GT_POSE = "/groundtruth/pose"
+GT_TF = "/groundtruth/tf"
+INSTANCE_IMAGE = "/camera/instances/image"
+INSTANCE_CLASSES = "/camera/instances/classes"
+GT_OBJECTS = "/groundtruth/objects"
+GT_EVENTS = "/groundtruth/events"
+GT_SEATS = "/groundtruth/seats"
+
+# --- output side (replay) ---------------------------------------------------------------------------
+POSE_RAW = "/scenevggt/pose/raw"
+POSE_SMOOTHED = "/scenevggt/pose/smoothed"
+TF = "/tf"
+OUT_INSTANCE_IMAGE = "/scenevggt/instances/image"
+MAP_POINTS = "/scenevggt/map/points"
+OBJECTS_SCENE = "/scenevggt/objects/scene"
+OBJECT_STATES = "/scenevggt/objects/states"
+CHANGE_EVENTS = "/scenevggt/events"
+SEATS = "/scenevggt/seats"
+DIAGNOSTICS = "/scenevggt/diagnostics"
+
+# --- frame ids (Foxglove transform tree) -------------------------------------------------------------
+WORLD_FRAME = "world"
+CAMERA_FRAME = "camera"
+DEPTH_CAMERA_FRAME = "depth_camera"
+GT_CAMERA_FRAME = "camera_gt"
+
+# --- metadata record names -----------------------------------------------------------------------------
+RECORDING_METADATA = "recording"
+REPLAY_METADATA = "replay"
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    topic: str
+    schema: str  # protobuf full name (foxglove.*) or our JSON schema name (scenevggt.*)
+    encoding: str  # "protobuf" or "json"
+    deterministic: bool = True  # diff ignores channels that are not
+
+
+_PB = "protobuf"
+_JSON = "json"
+
+TOPICS: dict[str, TopicSpec] = {
+    spec.topic: spec
+    for spec in [
+        TopicSpec(COLOR_IMAGE, "foxglove.CompressedImage", _PB),
+        TopicSpec(COLOR_CALIBRATION, "foxglove.CameraCalibration", _PB),
+        TopicSpec(DEPTH_IMAGE, "foxglove.RawImage", _PB),
+        TopicSpec(DEPTH_CALIBRATION, "foxglove.CameraCalibration", _PB),
+        TopicSpec(DEPTH_CONFIDENCE, "foxglove.RawImage", _PB),
+        TopicSpec(IMU, "scenevggt.Imu", _JSON),
+        TopicSpec(GT_POSE, "foxglove.PoseInFrame", _PB),
+        TopicSpec(GT_TF, "foxglove.FrameTransforms", _PB),
+        TopicSpec(INSTANCE_IMAGE, "foxglove.RawImage", _PB),
+        TopicSpec(INSTANCE_CLASSES, "scenevggt.InstanceClasses", _JSON),
+        TopicSpec(GT_OBJECTS, "scenevggt.ObjectStates", _JSON),
+        TopicSpec(GT_EVENTS, "scenevggt.ChangeEvents", _JSON),
+        TopicSpec(GT_SEATS, "scenevggt.SeatAnswers", _JSON),
+        TopicSpec(POSE_RAW, "foxglove.PoseInFrame", _PB),
+        TopicSpec(POSE_SMOOTHED, "foxglove.PoseInFrame", _PB),
+        TopicSpec(TF, "foxglove.FrameTransforms", _PB),
+        TopicSpec(OUT_INSTANCE_IMAGE, "foxglove.RawImage", _PB),
+        TopicSpec(MAP_POINTS, "foxglove.PointCloud", _PB),
+        TopicSpec(OBJECTS_SCENE, "foxglove.SceneUpdate", _PB),
+        TopicSpec(OBJECT_STATES, "scenevggt.ObjectStates", _JSON),
+        TopicSpec(CHANGE_EVENTS, "scenevggt.ChangeEvents", _JSON),
+        TopicSpec(SEATS, "scenevggt.SeatAnswers", _JSON),
+        TopicSpec(DIAGNOSTICS, "scenevggt.Diagnostics", _JSON, deterministic=False),
+    ]
+}
+
+
+def spec_for(topic: str) -> TopicSpec:
+    try:
+        return TOPICS[topic]
+    except KeyError:
+        raise KeyError(f"topic {topic!r} is not part of the MCAP contract (data_schemas.topics)") from None

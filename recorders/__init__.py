@@ -1,0 +1,1 @@
+"""Live sources -> MCAP, crash-safe."""

@@ -1,0 +1,5 @@
+import sys
+
+from scenevggt.cli import main
+
+sys.exit(main())
