@@ -65,7 +65,7 @@ class Aggregator(nn.Module):
         keep_set = set(range(self.depth)) if keep is None else set(keep)
         mean = torch.tensor(IMAGENET_MEAN, device=images.device).view(1, 1, 3, 1, 1)
         std = torch.tensor(IMAGENET_STD, device=images.device).view(1, 1, 3, 1, 1)
-        images = ((images - mean) / std).reshape(b * s, 3, h, w)
+        images = ((images - mean) / std).reshape(b * s, 3, h, w).to(self.camera_token.dtype)
         patches = self.patch_embed(images)
         specials = [first_frame_split(self.camera_token, b, s), first_frame_split(self.register_token, b, s)]
         tokens = torch.cat(specials + [patches], dim=1)

@@ -29,11 +29,11 @@ class FusionBlock(nn.Module):
 
     def __init__(self, features: int, has_skip: bool = True) -> None:
         super().__init__()
+        self.out_conv = nn.Conv2d(features, features, kernel_size=1)
         if has_skip:
             self.resConfUnit1 = ResidualConvUnit(features)
         self.has_skip = has_skip
         self.resConfUnit2 = ResidualConvUnit(features)
-        self.out_conv = nn.Conv2d(features, features, kernel_size=1)
 
     def forward(self, x: torch.Tensor, skip: torch.Tensor | None = None,
                 size: tuple[int, int] | None = None) -> torch.Tensor:
