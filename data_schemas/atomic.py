@@ -12,7 +12,10 @@ from .errors import OutputError
 class AtomicOutput:
     """`path` is only ever a complete file: work goes to `tmp_path` until `commit()`."""
 
-    def __init__(self, target: str | os.PathLike, force: bool = False) -> None:
+    def __init__(self, target: str | os.PathLike, force: bool = False,
+                 work_path: str | os.PathLike | None = None) -> None:
+        """`work_path`: a predictable work file instead of a hidden temporary one (recorders: a crash leaves
+        it for `scenevggt recover`); `discard()` keeps it, since it may hold the only copy of the data."""
         self.target = Path(target)
         if self.target.is_dir():
             raise OutputError(f"{self.target}: is a directory, expected an output file path")
@@ -21,6 +24,14 @@ class AtomicOutput:
         parent = self.target.parent if str(self.target.parent) else Path(".")
         if not parent.is_dir():
             raise OutputError(f"{self.target}: output folder {parent} does not exist")
+        self.done = False
+        self.keep_on_discard = work_path is not None
+        if work_path is not None:
+            self.tmp_path = Path(work_path)
+            if self.tmp_path.exists() and not force:
+                raise OutputError(f"{self.tmp_path}: work file already exists (left by an interrupted run? "
+                                  f"`scenevggt recover` it or remove it, or use --force)")
+            return
         try:
             fd, tmp = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".tmp", dir=parent)
         except OSError as exc:
@@ -34,7 +45,7 @@ class AtomicOutput:
         self.done = True
 
     def discard(self) -> None:
-        if not self.done:
+        if not self.done and not self.keep_on_discard:
             try:
                 self.tmp_path.unlink()
             except FileNotFoundError:

@@ -43,6 +43,10 @@ GT_CAMERA_FRAME = "camera_gt"
 # --- metadata record names -----------------------------------------------------------------------------
 RECORDING_METADATA = "recording"
 REPLAY_METADATA = "replay"
+RECORDER_METADATA = "recorder"  # recorders: device, resolution, fps, calibration source (written first)
+RECORDER_STATS_METADATA = "recorder_stats"  # recorders: frames written / dropped (written on clean finish)
+LIVE_METADATA = "live"  # live mode: the frames the pipeline skipped, so a replay can reproduce the run
+RECOVERY_METADATA = "recovery"  # `scenevggt recover`: what was kept and lost
 
 
 @dataclass(frozen=True)

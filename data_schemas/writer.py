@@ -32,8 +32,11 @@ class McapWriter:
 
     def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *, metadata_name: str = "recording",
                  force: bool = False, compression: str = "lz4", chunk_size: int = 4 * 1024 * 1024,
-                 channel_metadata: dict[str, dict[str, str]] | None = None) -> None:
-        self._out = AtomicOutput(path, force=force)
+                 channel_metadata: dict[str, dict[str, str]] | None = None,
+                 work_path: str | os.PathLike | None = None) -> None:
+        """`work_path` (recorders): write to this predictable file until close instead of a hidden temporary
+        one, so a crash leaves a file `scenevggt recover` can find; it is kept if the writer aborts."""
+        self._out = AtomicOutput(path, force=force, work_path=work_path)
         self._file = open(self._out.tmp_path, "wb")
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression],
                               enable_crcs=True, enable_data_crcs=True)
