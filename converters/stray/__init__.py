@@ -1,0 +1,1 @@
+"""Stray Scanner (strayrobots/scanner) capture folders -> MCAP."""
