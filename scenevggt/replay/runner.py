@@ -1,0 +1,246 @@
+"""Replay one recording through a pipeline into an output MCAP, deterministically.
+
+Lockstep: each frame is fed after the previous one returned, so the output depends only on the input,
+the config and the weights — never on speed. Output log times are data times (per-frame messages: the
+frame's capture time; per-block: the block's last frame time). Only the diagnostics channel carries
+wall-clock numbers.
+
+Interruption (Ctrl-C): the first Ctrl-C lets the frame in progress finish (a second one stops at once);
+then the work done so far is finished into a valid MCAP marked `complete=false` and
+kept ONLY beside the target, as `<target stem>.incomplete.mcap`; nothing appears at the target itself,
+so a target path always holds a complete replay. Any other error leaves no output at all.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import resource
+import signal
+import threading
+import statistics
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+from data_schemas import topics as T
+from data_schemas.frames import FrameSource
+from data_schemas.outputs import ObjectSceneEncoder, write_block_result
+from data_schemas.reader import McapFile
+from data_schemas.writer import McapWriter
+from scenevggt.config import PipelineConfig
+from scenevggt.errors import InputError, OutputError
+from scenevggt.pipeline.interface import Pipeline
+
+from .determinism import apply_determinism
+from .input_copy import InputCopier
+from .options import ReplayOptions
+from .pacing import Pacer
+from .provenance import code_version, file_sha256, git_commit, pipeline_name, weights_digest
+
+METADATA_FORMAT = "1"
+
+
+@dataclass
+class ReplaySummary:
+    output: Path  # where the file is: the target, or the .incomplete.mcap when interrupted
+    complete: bool
+    frames_total: int
+    frames_processed: int
+    blocks: int
+    messages: int
+    wall_s: float
+    lateness_ns: list[int] = field(default_factory=list)  # per frame, --rate > 0 only
+
+    @property
+    def fps(self) -> float:
+        return self.frames_processed / self.wall_s if self.wall_s > 0 else 0.0
+
+
+def incomplete_path(target: str | os.PathLike) -> Path:
+    target = Path(target)
+    stem = target.name[:-5] if target.name.endswith(".mcap") else target.name
+    return target.with_name(f"{stem}.incomplete.mcap")
+
+
+def _check_target(target: Path, input_path: Path, force: bool) -> None:
+    if target.is_dir():
+        raise OutputError(f"{target}: is a directory, expected an output file path")
+    if target.exists() and not force:
+        raise OutputError(f"{target}: output already exists (use --force to overwrite)")
+    if target.exists() and target.resolve() == input_path.resolve():
+        raise OutputError(f"{target}: the output would overwrite the input")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputError(f"{target}: output folder {parent} does not exist")
+
+
+def open_source(input_path: Path, options: ReplayOptions) -> FrameSource:
+    """The input's frames within the bounds; a truncated file is refused (recover it first)."""
+    probe = McapFile(input_path)  # clear errors: missing, not an MCAP, corrupt summary
+    if probe.truncated:
+        raise InputError(f"{input_path}: truncated MCAP (no footer: the writer did not finish); "
+                         f"run `scenevggt recover` on it first")
+    start_ns = end_ns = None
+    if options.start is not None or options.end is not None:
+        first = None
+        if T.COLOR_IMAGE in probe.topics():
+            first = next((m.log_time_ns for m in probe.messages([T.COLOR_IMAGE])), None)
+        first = first or 0
+        if options.start is not None:
+            start_ns = options.start.resolve(first)
+        if options.end is not None:
+            end_ns = options.end.resolve(first) - 1  # [start, end): FrameSource's end bound is inclusive
+    source = FrameSource(input_path, start_ns=start_ns, end_ns=end_ns, every=options.every,
+                         load_depth=options.load_depth, load_instances=options.load_instances)
+    if len(source) == 0:
+        raise InputError(f"{input_path}: no colour frames in the selected range")
+    return source
+
+
+def replay_metadata(config: PipelineConfig, options: ReplayOptions, input_path: Path, input_digest: str,
+                    pipeline: Any, source: FrameSource) -> dict[str, str]:
+    meta = {
+        "format": METADATA_FORMAT,
+        "complete": "false",
+        "config": config.to_json(),
+        "code_version": code_version(),
+        "git_commit": git_commit(),
+        "input_name": input_path.name,
+        "input_sha256": input_digest,
+        "input_recording": json.dumps(source.metadata, sort_keys=True),
+        "weights_sha256": weights_digest(pipeline),
+        "pipeline": pipeline_name(pipeline),
+        "frames_total": str(len(source)),
+        "first_frame_ns": str(int(source.color_ns[0])),
+        "last_frame_ns": str(int(source.color_ns[-1])),
+    }
+    meta.update({f"option.{k}": v for k, v in options.describe().items()})
+    return meta
+
+
+def _progress(total: int, enabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="frame", desc="replay", file=sys.stderr, disable=not enabled, dynamic_ncols=True,
+                smoothing=0.1)
+
+
+class _StopRequest:
+    """First SIGINT: ask the loop to stop after the current frame; second: KeyboardInterrupt at once.
+
+    Only installs itself in the main thread (signal handlers cannot be set elsewhere)."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous = None
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+        print("\nreplay: interrupted, finishing the current frame (Ctrl-C again to stop now)", file=sys.stderr)
+
+    def __enter__(self) -> "_StopRequest":
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+
+def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config: PipelineConfig,
+           options: ReplayOptions | None = None, *, pipeline: Pipeline | None = None,
+           pipeline_factory: Callable[[PipelineConfig], Pipeline] | None = None) -> ReplaySummary:
+    """Run the replay; raises ScenevggtError subclasses for bad input / output paths.
+
+    `pipeline` (an object) or `pipeline_factory(config)` override the real pipeline (tests, suites);
+    otherwise `scenevggt.pipeline.factory.build_pipeline` is imported here, lazily.
+    """
+    options = options or ReplayOptions()
+    options.validate()
+    input_path, target = Path(input_path), Path(output_path)
+    _check_target(target, input_path, options.force)
+    source = open_source(input_path, options)
+    apply_determinism(config)
+    if pipeline is None:
+        if pipeline_factory is None:
+            from scenevggt.pipeline.factory import build_pipeline
+
+            pipeline_factory = build_pipeline
+        pipeline = pipeline_factory(config)
+    metadata = replay_metadata(config, options, input_path, file_sha256(input_path), pipeline, source)
+    staging = incomplete_path(target)
+    writer = McapWriter(staging, metadata, metadata_name=T.REPLAY_METADATA, force=True,
+                        compression=options.compression)
+    scene = ObjectSceneEncoder()
+    copier = InputCopier(source.file, int(source.color_ns[0]), int(source.color_ns[-1])) if options.with_input else None
+    before_frame = (lambda t: copier.write_until(writer, t)) if copier else None
+    pacer = Pacer(options.rate)
+    lateness: list[int] = []
+    frames = blocks = messages = 0
+    complete = False
+    started = time.perf_counter()
+    block_started = started
+    block_lateness: list[int] = []
+
+    def emit(result) -> None:
+        nonlocal blocks, messages, block_started, block_lateness
+        if result is None:
+            return
+        now = time.perf_counter()
+        extra = {"replay.block_wall_s": now - block_started, "replay.frames_done": frames,
+                 "replay.fps": frames / (now - started) if now > started else 0.0,
+                 "replay.max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0}
+        if block_lateness:
+            extra["replay.lateness_median_ms"] = statistics.median(block_lateness) / 1e6
+            extra["replay.lateness_max_ms"] = max(block_lateness) / 1e6
+        messages += write_block_result(writer, result, scene, topics=set(options.outputs), before_frame=before_frame,
+                                       extra_diagnostics=extra)
+        blocks += 1
+        block_started, block_lateness = now, []
+
+    bar = _progress(len(source), options.progress)
+    stop = _StopRequest()
+    try:
+        try:
+            with stop:
+                for frame in source:
+                    if stop.requested:
+                        raise KeyboardInterrupt
+                    late = pacer.wait(frame.timestamp_ns)
+                    if pacer.active:
+                        lateness.append(late)
+                        block_lateness.append(late)
+                    if copier:
+                        copier.take(frame)
+                    result = pipeline.push(frame)
+                    frames += 1
+                    emit(result)
+                    bar.update(1)
+                if stop.requested:
+                    raise KeyboardInterrupt
+                emit(pipeline.finish())
+            complete = True
+        except KeyboardInterrupt:
+            complete = False
+        if copier:
+            copier.write_until(writer, None)
+        writer.metadata.update({"complete": str(complete).lower(), "frames_processed": str(frames),
+                                "blocks": str(blocks)})
+        writer.close()
+    except BaseException:
+        writer.abort()
+        raise
+    finally:
+        bar.close()
+    out = staging
+    if complete:
+        os.replace(staging, target)
+        out = target
+    return ReplaySummary(out, complete, len(source), frames, blocks, writer.message_count,
+                         time.perf_counter() - started, lateness)
