@@ -17,11 +17,20 @@ T = TypeVar("T")
 CONVERTER_VERSION = f"0.1.0+contract{CONTRACT_VERSION}"
 
 
+def _quiet(total: int | None) -> bool:
+    return not sys.stderr.isatty() and (total or 0) < 200
+
+
 def progress(items: Iterable[T], total: int | None, desc: str) -> Iterator[T]:
     """A progress bar on stderr (quiet when stderr is not a terminal and the job is short)."""
-    disable = not sys.stderr.isatty() and (total or 0) < 200
-    return iter(tqdm(items, total=total, desc=desc, unit="frame", disable=disable, file=sys.stderr,
+    return iter(tqdm(items, total=total, desc=desc, unit="frame", disable=_quiet(total), file=sys.stderr,
                      dynamic_ncols=True, leave=False))
+
+
+def progress_bar(total: int | None, desc: str, unit: str = "frame") -> tqdm:
+    """A manually updated bar (`.update(n)`, `.close()`), same quiet rule as `progress`."""
+    return tqdm(total=total, desc=desc, unit=unit, disable=_quiet(total), file=sys.stderr, dynamic_ncols=True,
+                leave=False)
 
 
 @dataclass
@@ -39,9 +48,22 @@ class ConversionReport:
         self.elapsed_s = time.perf_counter() - self.started
         return self
 
+    @property
+    def output_bytes(self) -> int:
+        return self.output.stat().st_size if self.output.exists() else 0
+
+    @property
+    def frames_per_s(self) -> float:
+        return self.frames / self.elapsed_s if self.elapsed_s > 0 else float("inf")
+
+    def as_dict(self) -> dict:
+        return {"output": str(self.output), "frames": self.frames, "pairs": self.pairs, "dropped": dict(self.dropped),
+                "duration_s": self.duration_s, "output_bytes": self.output_bytes, "elapsed_s": self.elapsed_s,
+                "frames_per_s": self.frames_per_s, "notes": list(self.notes)}
+
     def text(self) -> str:
-        size = self.output.stat().st_size if self.output.exists() else 0
-        speed = self.frames / self.elapsed_s if self.elapsed_s > 0 else float("inf")
+        size = self.output_bytes
+        speed = self.frames_per_s
         dropped = ", ".join(f"{k}: {v}" for k, v in sorted(self.dropped.items())) or "none"
         lines = [f"wrote {self.output}",
                  f"  frames {self.frames}, colour-depth pairs {self.pairs}, dropped {dropped}",

@@ -14,6 +14,7 @@ from typing import Iterator
 import cv2
 import numpy as np
 
+from . import metadata as M
 from . import topics as T
 from .association import associate, nearest_within
 from .errors import ContractError
@@ -33,10 +34,32 @@ def decode_color(data: bytes, where: str) -> np.ndarray:
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
 
 
+_RAW_COLOR = {"rgb8": (3, None), "bgr8": (3, cv2.COLOR_BGR2RGB), "rgba8": (4, cv2.COLOR_RGBA2RGB),
+              "bgra8": (4, cv2.COLOR_BGRA2RGB), "mono8": (1, cv2.COLOR_GRAY2RGB), "8UC3": (3, None)}
+
+
+def decode_color_message(msg, where: str) -> np.ndarray:
+    """uint8 RGB from the contract's CompressedImage, or from a RawImage another writer may have used."""
+    if not hasattr(msg, "encoding"):
+        return decode_color(msg.data, where)
+    if msg.encoding not in _RAW_COLOR:
+        raise ContractError(f"{where}: raw colour encoding {msg.encoding!r} is not supported "
+                            f"(one of {', '.join(sorted(_RAW_COLOR))})")
+    channels, conversion = _RAW_COLOR[msg.encoding]
+    row = msg.width * channels
+    if msg.step < row or len(msg.data) < msg.step * msg.height:
+        raise ContractError(f"{where}: RawImage data too short for {msg.width}x{msg.height} {msg.encoding}")
+    img = np.frombuffer(msg.data, np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)[:, :row]
+    img = img.reshape(msg.height, msg.width, channels)
+    if conversion is not None:
+        img = cv2.cvtColor(img, conversion)
+    return np.ascontiguousarray(img)
+
+
 class FrameSource:
     """Iterate the frames of a recording. `len()` is known after construction (first pass)."""
 
-    def __init__(self, path: str | os.PathLike, *, depth_max_dt_ns: int = DEFAULT_DEPTH_MAX_DT_NS,
+    def __init__(self, path: str | os.PathLike, *, depth_max_dt_ns: int | None = None,
                  gt_max_dt_ns: int = DEFAULT_GT_MAX_DT_NS, start_ns: int | None = None, end_ns: int | None = None,
                  every: int = 1, load_depth: bool = True, load_instances: bool = True) -> None:
         self.file = McapFile(path)
@@ -46,10 +69,27 @@ class FrameSource:
             have = ", ".join(sorted(available)) or "no channels"
             raise ContractError(f"{self.path}: no colour channel {T.COLOR_IMAGE} (the file has: {have})")
         if T.COLOR_CALIBRATION not in available:
-            raise ContractError(f"{self.path}: no calibration channel {T.COLOR_CALIBRATION} for the colour camera")
+            have = ", ".join(sorted(available))
+            raise ContractError(f"{self.path}: no calibration channel {T.COLOR_CALIBRATION} for the colour camera "
+                                f"(the file has: {have}); intrinsics are needed to use its frames")
         if every < 1:
             raise ValueError("every must be >= 1")
         self.metadata = self.file.metadata().get(T.RECORDING_METADATA, {})
+        if depth_max_dt_ns is None:  # the converter's pairing tolerance, when the file says it
+            depth_max_dt_ns = DEFAULT_DEPTH_MAX_DT_NS
+            recorded = self.metadata.get(M.ASSOCIATION_MAX_DT_S)
+            if recorded:
+                try:
+                    depth_max_dt_ns = int(round(float(recorded) * 1e9))
+                except ValueError:
+                    pass
+        self.depth_max_dt_ns = depth_max_dt_ns
+        self.gt_max_dt_ns = gt_max_dt_ns
+        # What a consumer may want and this file does not have, said once instead of failing later.
+        self.missing = [what for topic, what in ((T.DEPTH_IMAGE, f"depth ({T.DEPTH_IMAGE})"),
+                                                  (T.GT_POSE, f"ground truth ({T.GT_POSE})"),
+                                                  (T.INSTANCE_IMAGE, f"instance masks ({T.INSTANCE_IMAGE})"))
+                        if topic not in available]
         self._load_depth = load_depth and T.DEPTH_IMAGE in available
         self._load_instances = load_instances and T.INSTANCE_IMAGE in available
         self._has_gt = T.GT_POSE in available
@@ -140,13 +180,13 @@ class FrameSource:
             topics.append(T.GT_POSE)
         if self._load_instances:
             topics.append(T.INSTANCE_IMAGE)
-        margin = max(DEFAULT_DEPTH_MAX_DT_NS, DEFAULT_GT_MAX_DT_NS) * 5
+        margin = max(self.depth_max_dt_ns, self.gt_max_dt_ns) * 5
         lo, hi = int(self.color_ns[0]) - margin, int(self.color_ns[-1]) + margin
         index = 0
         for msg in self.file.messages(topics, start_ns=max(lo, 0), end_ns=hi):
             t = msg.log_time_ns
             if msg.topic == T.COLOR_IMAGE and t in pending:
-                pending[t]["rgb"] = decode_color(msg.message.data, f"{self.path}: colour at t={t} ns")
+                pending[t]["rgb"] = decode_color_message(msg.message, f"{self.path}: colour at t={t} ns")
             elif msg.topic == T.DEPTH_IMAGE and t in need_depth:
                 pending[need_depth[t]]["depth"] = decode_depth(msg.message)
             elif msg.topic == T.DEPTH_CONFIDENCE and t in need_depth:

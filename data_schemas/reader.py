@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import os
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
+import numpy as np
 from mcap.exceptions import McapError
-from mcap.reader import make_reader
+from mcap.reader import NonSeekingReader, make_reader
 from mcap.records import Channel, Schema
 
 from .errors import ContractError, McapFormatError
@@ -17,6 +18,7 @@ from .json_messages import decode_json
 from .protobuf_classes import PROTOBUF_CLASSES
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
+_MAX_INTERVALS = 100_000  # bounded memory for the median interval of long channels
 
 
 @dataclass(frozen=True)
@@ -28,6 +30,69 @@ class DecodedMessage:
     schema_name: str
     message: Any  # protobuf message, or dict for JSON channels
     raw: bytes
+
+
+@dataclass
+class TopicScan:
+    """What one pass over a channel's messages found (file order)."""
+
+    topic: str
+    schema_name: str
+    message_encoding: str
+    metadata: dict[str, str]
+    count: int = 0
+    start_ns: int | None = None
+    end_ns: int | None = None
+    backwards: int = 0  # messages whose log time is earlier than the previous one's on this channel
+    duplicates: int = 0  # messages with the same log time as the previous one on this channel
+    max_gap_ns: int = 0
+    max_gap_at_ns: int | None = None  # log time of the message after the largest gap
+    intervals_ns: list[int] = field(default_factory=list, repr=False)  # the first _MAX_INTERVALS, for the median
+    _last: int = field(default=0, repr=False)
+
+    @property
+    def median_interval_ns(self) -> float | None:
+        pos = [d for d in self.intervals_ns if d > 0]
+        return float(np.median(pos)) if pos else None
+
+    @property
+    def rate_hz(self) -> float | None:
+        if self.count < 2 or self.start_ns is None or self.end_ns is None or self.end_ns <= self.start_ns:
+            return None
+        return (self.count - 1) / ((self.end_ns - self.start_ns) / 1e9)
+
+
+@dataclass
+class ScanResult:
+    topics: dict[str, TopicScan] = field(default_factory=dict)
+    file_order_backwards: int = 0  # log time going backwards across the whole file (any channel)
+    error: str | None = None
+    stamps: dict[str, list[int]] = field(default_factory=dict)
+    _last_any: int | None = None
+
+    def add(self, topic: str, schema_name: str, channel: Channel, log_time: int, publish_time: int) -> None:
+        rec = self.topics.get(topic)
+        if rec is None:
+            rec = self.topics[topic] = TopicScan(topic, schema_name, channel.message_encoding, dict(channel.metadata))
+        if self._last_any is not None and log_time < self._last_any:
+            self.file_order_backwards += 1
+        self._last_any = log_time if self._last_any is None else max(self._last_any, log_time)
+        if rec.end_ns is not None:
+            last = rec._last
+            if log_time < last:
+                rec.backwards += 1
+            elif log_time == last:
+                rec.duplicates += 1
+            else:
+                gap = log_time - last
+                if len(rec.intervals_ns) < _MAX_INTERVALS:
+                    rec.intervals_ns.append(gap)
+                if gap > rec.max_gap_ns:
+                    rec.max_gap_ns, rec.max_gap_at_ns = gap, log_time
+        rec._last = log_time
+        rec.count += 1
+        rec.start_ns = log_time if rec.start_ns is None else min(rec.start_ns, log_time)
+        rec.end_ns = log_time if rec.end_ns is None else max(rec.end_ns, log_time)
 
 
 @dataclass(frozen=True)
@@ -57,6 +122,8 @@ class McapFile:
             if size >= len(MCAP_MAGIC):
                 f.seek(size - len(MCAP_MAGIC))
                 tail = f.read()
+        if size == 0:
+            raise McapFormatError(f"{self.path}: empty file, not an MCAP")
         if head != MCAP_MAGIC:
             raise McapFormatError(f"{self.path}: not an MCAP file (bad magic bytes)")
         self.truncated = tail != MCAP_MAGIC
@@ -71,6 +138,24 @@ class McapFile:
     @property
     def has_summary(self) -> bool:
         return self._summary is not None
+
+    @property
+    def summary(self):
+        """The library's `Summary` (schemas, channels, statistics, indexes), or None."""
+        return self._summary
+
+    def header(self):
+        """The Header record (profile, library)."""
+        try:
+            with open(self.path, "rb") as f:
+                return make_reader(f).get_header()
+        except (McapError, struct.error, ValueError, EOFError) as exc:
+            raise McapFormatError(f"{self.path}: unreadable MCAP header ({exc})") from None
+
+    def attachment_names(self) -> list[str]:
+        if self._summary is None:
+            return []
+        return [a.name for a in self._summary.attachment_indexes]
 
     def channels(self) -> list[ChannelInfo]:
         """From the summary when there is one, else by scanning the file."""
@@ -120,6 +205,11 @@ class McapFile:
             pass  # a truncated file has its metadata at the end: there is none to read
         return out
 
+    @property
+    def indexed(self) -> bool:
+        """True when the summary has chunk indexes: log-time order comes from the index, memory bounded."""
+        return self._summary is not None and len(self._summary.chunk_indexes) > 0
+
     def _raw_iter(self, topics: Iterable[str] | None, *, log_time_order: bool = True, start_ns: int | None = None,
                   end_ns: int | None = None) -> Iterator[tuple[Schema | None, Channel, Any]]:
         kwargs = {}
@@ -127,16 +217,55 @@ class McapFile:
             kwargs["starting_at"] = int(start_ns)
         if end_ns is not None:
             kwargs["ending_at"] = int(end_ns)
+        topic_list = list(topics) if topics is not None else None
         f = open(self.path, "rb")
+        count = 0
         try:
-            reader = make_reader(f)
-            yield from reader.iter_messages(topics=list(topics) if topics is not None else None,
-                                            log_time_order=log_time_order, **kwargs)
+            if self.indexed:
+                reader = make_reader(f)
+                for item in reader.iter_messages(topics=topic_list, log_time_order=log_time_order, **kwargs):
+                    count += 1
+                    yield item
+                return
+            # No index (crashed writer, unchunked file): the library would sort the whole file in memory.
+            # Read linearly instead, and insist on file order == log-time order when that order was asked for.
+            last = None
+            for item in NonSeekingReader(f).iter_messages(topics=topic_list, log_time_order=False, **kwargs):
+                t = item[2].log_time
+                if log_time_order and last is not None and t < last:
+                    raise McapFormatError(
+                        f"{self.path}: has no index and its messages are not in log-time order "
+                        f"({item[1].topic} at t={t} ns after t={last} ns); run `scenevggt recover` to rebuild it")
+                last = t
+                count += 1
+                yield item
         except (McapError, struct.error, ValueError, EOFError) as exc:
+            if self.truncated:
+                raise McapFormatError(f"{self.path}: file is truncated (no MCAP footer; it ends mid-record after "
+                                      f"{count} readable messages); run `scenevggt recover` to salvage it") from None
             raise McapFormatError(f"{self.path}: unreadable MCAP data ({type(exc).__name__}: {exc}); "
                                   f"if the file was cut short, try `scenevggt recover`") from None
         finally:
             f.close()
+
+    def scan(self, keep_stamps: Iterable[str] = ()) -> "ScanResult":
+        """One pass in file order over every message without decoding payloads (for `info` and checks).
+
+        Tolerant: a truncated or corrupt tail ends the scan and is reported in `error`, keeping what was read.
+        The log times of the topics in `keep_stamps` are kept (file order) in `stamps`.
+        """
+        result = ScanResult()
+        keep = set(keep_stamps)
+        result.stamps = {t: [] for t in keep}
+        try:
+            for schema, channel, message in self._raw_iter(None, log_time_order=False):
+                result.add(channel.topic, schema.name if schema else "", channel, message.log_time,
+                           message.publish_time)
+                if channel.topic in keep:
+                    result.stamps[channel.topic].append(message.log_time)
+        except McapFormatError as exc:
+            result.error = str(exc)
+        return result
 
     def messages(self, topics: Iterable[str] | None = None, *, start_ns: int | None = None,
                  end_ns: int | None = None) -> Iterator[DecodedMessage]:

@@ -43,6 +43,7 @@ GT_CAMERA_FRAME = "camera_gt"
 # --- metadata record names -----------------------------------------------------------------------------
 RECORDING_METADATA = "recording"
 REPLAY_METADATA = "replay"
+SYNTHETIC_METADATA = "synthetic"  # the synthetic scene's generation parameters (seed, frames, sizes, version)
 RECORDER_METADATA = "recorder"  # recorders: device, resolution, fps, calibration source (written first)
 RECORDER_STATS_METADATA = "recorder_stats"  # recorders: frames written / dropped (written on clean finish)
 LIVE_METADATA = "live"  # live mode: the frames the pipeline skipped, so a replay can reproduce the run

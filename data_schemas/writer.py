@@ -15,6 +15,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from .atomic import AtomicOutput
+from .errors import OutputError
 from .json_messages import JSON_SCHEMAS, encode_json
 from .topics import spec_for
 
@@ -36,8 +37,14 @@ class McapWriter:
                  work_path: str | os.PathLike | None = None) -> None:
         """`work_path` (recorders): write to this predictable file until close instead of a hidden temporary
         one, so a crash leaves a file `scenevggt recover` can find; it is kept if the writer aborts."""
+        if compression not in _COMPRESSION:
+            raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, got {compression!r}")
         self._out = AtomicOutput(path, force=force, work_path=work_path)
-        self._file = open(self._out.tmp_path, "wb")
+        try:
+            self._file = open(self._out.tmp_path, "wb")
+        except OSError as exc:
+            self._out.discard()
+            raise OutputError(f"{self._out.target}: cannot write output ({exc.strerror or exc})") from None
         self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression],
                               enable_crcs=True, enable_data_crcs=True)
         self._writer.start(profile="", library=LIBRARY)
@@ -48,7 +55,9 @@ class McapWriter:
         self._metadata_name = metadata_name
         self.metadata = {str(k): str(v) for k, v in metadata.items()}
         self.message_count = 0
+        self.backwards = 0  # messages written with a log time earlier than one already written
         self._first_time: int | None = None
+        self._last_time: int | None = None
 
     @property
     def path(self):
@@ -94,8 +103,14 @@ class McapWriter:
         log_time = int(log_time_ns)
         if log_time < 0:
             raise ValueError(f"{topic}: negative log time {log_time}")
-        self._writer.add_message(channel, log_time, data, int(publish_time_ns if publish_time_ns is not None
-                                                              else log_time), seq)
+        try:
+            self._writer.add_message(channel, log_time, data, int(publish_time_ns if publish_time_ns is not None
+                                                                  else log_time), seq)
+        except OSError as exc:
+            raise OutputError(f"{self.path}: cannot write output ({exc.strerror or exc})") from None
+        if self._last_time is not None and log_time < self._last_time:
+            self.backwards += 1
+        self._last_time = log_time if self._last_time is None else max(self._last_time, log_time)
         self.message_count += 1
         if self._first_time is None or log_time < self._first_time:
             self._first_time = log_time
@@ -111,13 +126,20 @@ class McapWriter:
     def close(self) -> None:
         """Finish the file and rename it into place."""
         t = self._first_time or 0
-        self._writer.add_metadata(self._metadata_name, self.metadata)
-        self._writer.add_attachment(create_time=t, log_time=t, name=f"{self._metadata_name}.json",
-                                    media_type="application/json",
-                                    data=json.dumps(self.metadata, sort_keys=True, indent=1).encode())
-        self._writer.finish()
-        self._file.close()
-        self._out.commit()
+        try:
+            self._writer.add_metadata(self._metadata_name, self.metadata)
+            self._writer.add_attachment(create_time=t, log_time=t, name=f"{self._metadata_name}.json",
+                                        media_type="application/json",
+                                        data=json.dumps(self.metadata, sort_keys=True, indent=1).encode())
+            self._writer.finish()
+            self._file.close()
+            self._out.commit()
+        except OSError as exc:
+            self.abort()
+            raise OutputError(f"{self.path}: cannot finish writing output ({exc.strerror or exc})") from None
+        except BaseException:
+            self.abort()
+            raise
 
     def abort(self) -> None:
         """Drop everything: nothing appears at the target."""

@@ -1,0 +1,40 @@
+"""Calibrated TUM RGB-D cameras (640x480), from the dataset's calibration page.
+
+Colour: per-Kinect calibration with plumb_bob distortion (k1 k2 p1 p2 k3); fr3's images are already
+undistorted. Depth: the tgz depth images are pre-registered to the colour image with the ROS default
+intrinsics, which TUM recommends for back-projecting them.
+"""
+
+from __future__ import annotations
+
+import re
+
+from data_schemas.records import CameraIntrinsics
+
+WIDTH, HEIGHT = 640, 480
+
+ROS_DEFAULT = CameraIntrinsics(WIDTH, HEIGHT, 525.0, 525.0, 319.5, 239.5, "plumb_bob", (0.0, 0.0, 0.0, 0.0, 0.0))
+
+COLOR_CAMERAS: dict[str, CameraIntrinsics] = {
+    "fr1": CameraIntrinsics(WIDTH, HEIGHT, 517.3, 516.5, 318.6, 255.3, "plumb_bob",
+                            (0.2624, -0.9531, -0.0054, 0.0026, 1.1633)),
+    "fr2": CameraIntrinsics(WIDTH, HEIGHT, 520.9, 521.0, 325.1, 249.7, "plumb_bob",
+                            (0.2312, -0.7849, -0.0033, -0.0001, 0.9172)),
+    "fr3": CameraIntrinsics(WIDTH, HEIGHT, 535.4, 539.2, 320.1, 247.6, "plumb_bob", (0.0, 0.0, 0.0, 0.0, 0.0)),
+    "ros": ROS_DEFAULT,
+}
+
+CAMERA_CHOICES = tuple(COLOR_CAMERAS)
+
+_FREIBURG = re.compile(r"(?:freiburg|fr)([123])(?![0-9])")
+
+
+def camera_from_name(*names: str | None) -> str | None:
+    """'rgbd_dataset_freiburg1_xyz' / 'fr2_desk' -> 'fr1' / 'fr2'; None when no name says."""
+    for name in names:
+        if not name:
+            continue
+        match = _FREIBURG.search(name.lower())
+        if match:
+            return f"fr{match.group(1)}"
+    return None

@@ -1,0 +1,159 @@
+"""TUM RGB-D folder -> MCAP: colour passed through, depth /5000 -> metres (32FC1), GT at 100 Hz, IMU.
+
+Colour and depth are paired as TUM's associate.py does (nearest stamps within `max_dt_s`, one-to-one).
+Unpaired colour frames are kept colour-only unless `drop_unpaired`; depth images without a colour
+partner are not written (they belong to no frame). Everything is checked before the writer opens, except
+image contents, which are checked while writing (an error there aborts the output).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from data_schemas import metadata as M
+from data_schemas.association import associate
+from data_schemas.records import ImuSample
+from data_schemas.transforms import pose_matrix
+from scenevggt.errors import InputError
+
+from ..common import CONVERTER_VERSION, ConversionReport
+from ..recording import ColorSource, DepthSource, PoseSample, RecordingPlan, write_recording
+from .cameras import COLOR_CAMERAS, ROS_DEFAULT, camera_from_name
+from .lists import ListEntry, numbers, read_list, sequence_from_header
+
+DEPTH_FACTOR = 5000.0  # TUM depth PNG value per metre
+DEFAULT_MAX_DT_S = 0.02
+
+
+@dataclass
+class TumOptions:
+    max_dt_s: float = DEFAULT_MAX_DT_S
+    drop_unpaired: bool = False
+    camera: str | None = None  # fr1 | fr2 | fr3 | ros; None = from the sequence name
+    verify: bool = True
+    compression: str = "lz4"
+    force: bool = False
+    workers: int | None = None
+
+
+@dataclass
+class TumSequence:
+    """What the lists say, before any image is read."""
+
+    plan: RecordingPlan
+    pairs: int
+    dropped: dict[str, int]
+    notes: list[str]
+
+
+def depth_to_metres(raw: np.ndarray) -> np.ndarray:
+    """TUM's x5000 integers -> float32 metres; 0 (no data) -> NaN, as REP 118 wants for float depth."""
+    depth = raw.astype(np.float32) / np.float32(DEPTH_FACTOR)
+    depth[raw == 0] = np.nan
+    return depth
+
+
+def _image(src: Path, entry: ListEntry, list_name: str) -> tuple[Path, str]:
+    rel = entry.values[0]
+    path = src / rel
+    label = f"{path} ({list_name} line {entry.line})"
+    if not path.is_file():
+        raise InputError(f"{src / list_name}:{entry.line}: {rel}: no such file")
+    return path, label
+
+
+def _pose(entry: ListEntry, shown: str) -> PoseSample:
+    tx, ty, tz, qx, qy, qz, qw = numbers(entry, shown)
+    q = np.array([qx, qy, qz, qw])
+    if np.linalg.norm(q) < 1e-6:
+        raise InputError(f"{shown}:{entry.line}: quaternion has zero length")
+    return PoseSample(entry.stamp_ns, pose_matrix(np.array([tx, ty, tz]), q))
+
+
+def plan_tum(src: Path, options: TumOptions) -> TumSequence:
+    src = Path(src)
+    if not src.is_dir():
+        raise InputError(f"{src}: no such folder (expected a TUM RGB-D sequence folder with rgb.txt and depth.txt)")
+    if not options.max_dt_s > 0:
+        raise InputError(f"--max-dt must be positive, got {options.max_dt_s}")
+    rgb = read_list(src / "rgb.txt", ("filename",))
+    depth = read_list(src / "depth.txt", ("filename",))
+    if not rgb.entries:
+        raise InputError(f"{src / 'rgb.txt'}: lists no colour images (empty sequence)")
+    gt_path, imu_path = src / "groundtruth.txt", src / "accelerometer.txt"
+    gt = read_list(gt_path, ("tx", "ty", "tz", "qx", "qy", "qz", "qw")) if gt_path.exists() else None
+    imu = read_list(imu_path, ("ax", "ay", "az")) if imu_path.exists() else None
+    notes: list[str] = []
+
+    max_dt_ns = int(round(options.max_dt_s * 1e9))
+    color_ns = np.array([e.stamp_ns for e in rgb.entries], dtype=np.int64)
+    depth_ns = np.array([e.stamp_ns for e in depth.entries], dtype=np.int64)
+    pairs = associate(color_ns, depth_ns, max_dt_ns)
+    partner = dict(pairs)
+
+    colors: list[ColorSource] = []
+    depths: list[DepthSource] = []
+    dropped: dict[str, int] = {}
+    unpaired = len(rgb.entries) - len(pairs)
+    for i, entry in enumerate(rgb.entries):
+        if i not in partner and options.drop_unpaired:
+            continue
+        path, label = _image(src, entry, "rgb.txt")
+        colors.append(ColorSource(entry.stamp_ns, path, label))
+        if i in partner:
+            d = depth.entries[partner[i]]
+            dpath, dlabel = _image(src, d, "depth.txt")
+            depths.append(DepthSource(d.stamp_ns, dpath, dlabel, color_label=label))
+    if options.drop_unpaired and unpaired:
+        dropped["colour without depth"] = unpaired
+    elif unpaired:
+        notes.append(f"{unpaired} colour frames have no depth within {options.max_dt_s} s (kept colour-only)")
+    if len(depth.entries) > len(pairs):
+        dropped["depth without colour"] = len(depth.entries) - len(pairs)
+    if not colors:
+        raise InputError(f"{src}: no colour frame has a depth partner within {options.max_dt_s} s, and "
+                         f"--drop-unpaired drops the rest (empty sequence)")
+
+    poses = [_pose(e, str(gt_path)) for e in gt.entries] if gt else []
+    samples = [ImuSample(e.stamp_ns, tuple(numbers(e, str(imu_path)))) for e in imu.entries] if imu else []
+    if gt is None:
+        notes.append("no groundtruth.txt: the recording has no ground truth")
+
+    sequence = sequence_from_header(rgb.header) or src.resolve().name
+    camera = options.camera or camera_from_name(sequence, src.resolve().name)
+    if camera is None:
+        camera = "ros"
+        notes.append(f"cannot tell fr1/fr2/fr3 from the name {sequence!r}: using the ROS default intrinsics "
+                     f"(choose with --camera)")
+    color_intr = COLOR_CAMERAS[camera]
+    metadata = M.recording_metadata(**{
+        M.SOURCE_FORMAT: "tum_rgbd", M.DATASET: "TUM RGB-D", M.SEQUENCE: sequence,
+        M.SOURCE_NAME: src.resolve().name, M.CONVERTER: "converters.tum", M.CONVERTER_VERSION: CONVERTER_VERSION,
+        M.DEPTH_UNITS: M.DEPTH_UNITS_METRES, M.DEPTH_ENCODING: "32FC1", M.DEPTH_INVALID: "nan",
+        M.DEPTH_REGISTERED: True, M.CAMERA_MODEL: f"tum_{camera}", M.DISTORTION_MODEL: color_intr.distortion_model,
+        M.TIME_SOURCE: M.TIME_SOURCE_RECORDED, M.ASSOCIATION_MAX_DT_S: repr(float(options.max_dt_s)),
+        M.UNPAIRED_COLOR: "dropped" if options.drop_unpaired else "kept", M.HAS_GROUNDTRUTH: bool(poses),
+        M.HAS_IMU: bool(samples), M.COLOR_FRAMES: len(colors), M.DEPTH_FRAMES: len(depths),
+        M.PAIRED_FRAMES: len(depths),
+    })
+    plan = RecordingPlan(color=colors, depth=depths, color_intrinsics=color_intr, depth_intrinsics=ROS_DEFAULT,
+                         depth_encoding="32FC1", depth_convert=depth_to_metres, metadata=metadata, poses=poses,
+                         imu=samples, depth_channel_metadata={"units": "metres", "encoding": "32FC1",
+                                                              "source_scale": "value / 5000", "invalid": "nan"})
+    return TumSequence(plan, len(depths), dropped, notes)
+
+
+def convert_tum(src: Path, output: Path, options: TumOptions | None = None) -> ConversionReport:
+    options = options or TumOptions()
+    report = ConversionReport(output=Path(output))
+    seq = plan_tum(Path(src), options)
+    stats = write_recording(seq.plan, Path(output), force=options.force, compression=options.compression,
+                            verify=options.verify, workers=options.workers, desc="tum")
+    report.frames, report.pairs, report.dropped = stats.color, seq.pairs, seq.dropped
+    report.duration_s = stats.duration_s
+    report.notes = seq.notes + stats.notes + [f"ground truth {stats.poses} poses, IMU {stats.imu} samples, camera "
+                                              f"{seq.plan.metadata[M.CAMERA_MODEL]}"]
+    return report.finish()
