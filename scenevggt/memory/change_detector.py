@@ -1,0 +1,121 @@
+"""Per-block state update of the objects not observed in the block (paper, Change detection, Alg. 1).
+
+An object observed in the block is RECENT with c = 1 (the stage does that when it adds the observation).
+Every other object is projected into the block's cameras: out of view in all of them -> RETAINED, no
+penalty; in view, passing the depth test (f_vis > tau_vis, in-view share > tau_area) and no detection
+associated -> c -= eta (per such frame, or once per block); c at 0 -> REMOVED.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from data_schemas.records import CameraIntrinsics, ChangeEvent
+
+from .memory_object import RECENT, REMOVED, RETAINED, MemoryObject
+from .object_memory import ObjectMemory
+from .visibility import object_visibility
+
+
+@dataclass
+class FrameView:
+    """One camera of the block as the memory test needs it."""
+
+    timestamp_ns: int
+    T_world_camera: np.ndarray
+    intrinsics: CameraIntrinsics
+    depth: np.ndarray  # metric, NaN = invalid
+    labels: np.ndarray | None = None  # int32 mask-label image (index + 1, 0 = background)
+    label_classes: list[str] | None = None  # class of each mask index
+
+
+@dataclass
+class DecayRules:
+    eta: float = 0.1
+    decay_unit: str = "frame"  # "frame" or "block"
+    depth_tolerance_m: float = 0.001
+    tau_vis: float = 0.0
+    tau_area: float = 0.0
+    untracked_counts_as_detection: bool = True
+    association_overlap: float = 0.25
+    removed_epsilon: float = 1e-5
+    moved_radius_m: float = 5.0
+    min_moved_distance_m: float = 0.3
+
+
+def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.ndarray, overlap: float) -> bool:
+    """A same-class mask (even an untracked one) covers enough of the object's visible projection."""
+    if view.labels is None or view.label_classes is None or len(u) == 0:
+        return False
+    lab = view.labels[v, u]
+    same = np.array([c == obj.class_name for c in view.label_classes] + [False])  # index -1 -> background
+    hits = same[np.where(lab > 0, lab - 1, len(view.label_classes))]
+    return float(hits.mean()) >= overlap
+
+
+def misses_in_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules) -> tuple[int, bool]:
+    """(number of frames where the object should have been seen and was not, whether it was in view at all)."""
+    misses, in_view = 0, False
+    for view in views:
+        vis = object_visibility(obj.points, view.T_world_camera, view.intrinsics, view.depth, rules.depth_tolerance_m)
+        if vis.in_view == 0:
+            continue
+        in_view = True
+        if vis.f_vis <= rules.tau_vis or vis.area_fraction <= rules.tau_area:
+            continue  # occluded (depth test fails) or a sliver at the border: no penalty
+        if rules.untracked_counts_as_detection and _detected_by_mask(obj, view, vis.visible_u, vis.visible_v,
+                                                                     rules.association_overlap):
+            continue
+        misses += 1
+    if rules.decay_unit == "block":
+        misses = min(misses, 1)
+    return misses, in_view
+
+
+def update_unobserved(memory: ObjectMemory, observed: set[int], views: list[FrameView], rules: DecayRules,
+                      now_ns: int) -> list[ChangeEvent]:
+    """Decay / retain / remove every object not observed in this block; returns the events."""
+    events: list[ChangeEvent] = []
+    for obj in memory.live():
+        if obj.object_id in observed or obj.state == REMOVED:
+            continue
+        was = obj.state
+        misses, in_view = misses_in_block(obj, views, rules)
+        if misses and rules.eta > 0:
+            obj.confidence = max(0.0, obj.confidence - rules.eta * misses)
+        pos = tuple(float(x) for x in obj.position)
+        if obj.confidence <= rules.removed_epsilon:
+            obj.state, obj.confidence, obj.removed_ns = REMOVED, 0.0, now_ns
+            events.append(ChangeEvent(now_ns, obj.object_id, obj.class_name, "removed", pos,
+                                      "in view but not detected"))
+            continue
+        obj.state = RETAINED
+        if was == RECENT:
+            why = "not detected where expected" if misses else ("occluded" if in_view else "out of view")
+            events.append(ChangeEvent(now_ns, obj.object_id, obj.class_name, "left_view", pos, why))
+    return events
+
+
+def pair_moved(memory: ObjectMemory, rules: DecayRules, now_ns: int) -> list[ChangeEvent]:
+    """moved = removed here and seen elsewhere: a REMOVED object and a same-class object that first appeared
+    while it was gone (after its last sighting), farther than re-identification reaches, within a radius."""
+    events = []
+    for old in memory.live():
+        if old.state != REMOVED or old.moved_to is not None:
+            continue
+        best, best_d = None, np.inf
+        for new in memory.live():
+            if (new is old or new.class_name != old.class_name or new.state == REMOVED or new.moved_from is not None
+                    or new.first_seen_ns <= old.last_seen_ns):
+                continue
+            d = float(np.linalg.norm(new.position - old.position))
+            if rules.min_moved_distance_m < d <= rules.moved_radius_m and d < best_d:
+                best, best_d = new, d
+        if best is not None:
+            old.moved_to, best.moved_from = best.object_id, old.object_id
+            events.append(ChangeEvent(now_ns, old.object_id, old.class_name, "moved",
+                                      tuple(float(x) for x in best.position),
+                                      f"now object {best.object_id}, {best_d:.2f} m from where it was"))
+    return events

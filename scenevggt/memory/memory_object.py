@@ -1,0 +1,43 @@
+"""One object of the memory: what it is, where its points are, and what we believe about it now."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+RECENT, RETAINED, REMOVED = "RECENT", "RETAINED", "REMOVED"
+
+
+@dataclass
+class MemoryObject:
+    object_id: int
+    class_name: str
+    points: np.ndarray  # float32 [P, 3] world, capped
+    medians: np.ndarray  # float32 [M, 3] per-frame median points (bounded history) for re-identification
+    first_seen_ns: int
+    last_seen_ns: int
+    last_seen_block: int
+    state: str = RECENT
+    confidence: float = 1.0
+    removed_ns: int | None = None
+    moved_to: int | None = None  # set once a "moved" event paired this (removed) object with a newcomer
+    moved_from: int | None = None  # set on the newcomer of such a pair
+    observed_frames: list[int] = field(default_factory=list)  # timestamps observed in the latest block
+
+    @property
+    def position(self) -> np.ndarray:
+        """The paper's object location: the per-axis median over all of the object's points."""
+        if len(self.points) == 0:
+            return np.full(3, np.nan)
+        return np.median(self.points, axis=0)
+
+    def box(self, quantile: float) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned box over the [q, 1-q] quantiles: a few bled-in background points do not inflate it."""
+        if len(self.points) == 0:
+            p = self.position
+            return p, p
+        if quantile <= 0:
+            return self.points.min(axis=0), self.points.max(axis=0)
+        lo, hi = np.quantile(self.points, [quantile, 1.0 - quantile], axis=0)
+        return lo, hi

@@ -1,0 +1,51 @@
+"""Should an object be seen from a camera? Projection, image bounds, front side, depth test (paper, Change detection)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from data_schemas.records import CameraIntrinsics
+
+
+@dataclass
+class Visibility:
+    total: int  # object points tested
+    in_view: int  # |Omega|: in front of the camera and inside the image
+    visible: int  # of those, z_proj <= z_obs + delta
+    visible_u: np.ndarray  # int pixel columns of the visible points
+    visible_v: np.ndarray  # int pixel rows
+
+    @property
+    def f_vis(self) -> float:
+        return self.visible / self.in_view if self.in_view else 0.0
+
+    @property
+    def area_fraction(self) -> float:
+        """Share of the object's points that project into the image (small edge slivers score low)."""
+        return self.in_view / self.total if self.total else 0.0
+
+
+def object_visibility(points: np.ndarray, T_world_camera: np.ndarray, intrinsics: CameraIntrinsics,
+                      depth: np.ndarray, delta: float) -> Visibility:
+    """Project world points into one camera and test them against its observed depth (NaN = no observation)."""
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    if len(pts) == 0:
+        empty = np.zeros(0, dtype=np.int64)
+        return Visibility(0, 0, 0, empty, empty)
+    T_camera_world = np.linalg.inv(T_world_camera)
+    cam = pts @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
+    z = cam[:, 2]
+    front = z > 1e-6
+    zs = np.where(front, z, 1.0)
+    u = intrinsics.fx * cam[:, 0] / zs + intrinsics.cx
+    v = intrinsics.fy * cam[:, 1] / zs + intrinsics.cy
+    h, w = depth.shape[:2]
+    ui, vi = np.round(u).astype(np.int64), np.round(v).astype(np.int64)
+    inside = front & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    ui, vi, z = ui[inside], vi[inside], z[inside]
+    z_obs = depth[vi, ui].astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        vis = z <= z_obs + delta  # NaN observed depth: cannot confirm, not visible
+    return Visibility(len(pts), int(inside.sum()), int(vis.sum()), ui[vis], vi[vis])

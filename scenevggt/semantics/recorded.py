@@ -1,0 +1,44 @@
+"""Masks read from the recording's instance channel (synthetic ground truth or a `scenevggt segment` pass).
+
+The recorded ids are treated as frame-local labels: identity over time is the tracker's job, never the
+recording's, so the same code path runs on YOLO output and on ground truth.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from data_schemas import topics as T
+from data_schemas.records import Frame
+from scenevggt.errors import PipelineError
+
+from .masks import InstanceMask
+
+
+class RecordedSegmenter:
+    name = "recorded"
+
+    def __init__(self, classes: list[str] | None = None) -> None:
+        self.classes = set(classes) if classes else None
+
+    def segment(self, frame: Frame) -> list[InstanceMask]:
+        if frame.instance_ids is None:
+            raise PipelineError(f"segmenter 'recorded': frame {frame.index} (t={frame.timestamp_ns} ns) has no "
+                                f"instance image; the recording needs a {T.INSTANCE_IMAGE} channel (run "
+                                f"`scenevggt segment` first, or choose another segmenter)")
+        ids = frame.instance_ids
+        if ids.shape[:2] != frame.rgb.shape[:2]:
+            raise PipelineError(f"segmenter 'recorded': frame {frame.index} instance image is "
+                                f"{ids.shape[1]}x{ids.shape[0]}, colour is {frame.rgb.shape[1]}x{frame.rgb.shape[0]}")
+        classes = frame.instance_classes or {}
+        out = []
+        for value in np.unique(ids):
+            if value == 0:
+                continue
+            name = classes.get(int(value))
+            if name is None:
+                continue  # an id without a class cannot take part in class-consistent tracking
+            if self.classes is not None and name not in self.classes:
+                continue
+            out.append(InstanceMask(ids == value, name, 1.0))
+        return out

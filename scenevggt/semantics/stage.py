@@ -1,0 +1,297 @@
+"""The semantic stage: one call per block, after geometry (2D instances -> tracklets -> objects -> memory).
+
+Per list (previous keyframes + block): segment every frame (keyframes reuse their masks and ids from the
+block that produced them), erode, track grid points of the first frame's masks with the geometry
+backend, vote masks onto tracklets, give each tracklet a global id (carried over from the keyframe, or
+by re-identification, or new), lift the block frames' instances to 3D, update the object memory and its
+states, and answer the ego-centric questions. No I/O: results are returned, the replay writes them.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
+from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
+from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
+from scenevggt.memory.object_memory import ObjectMemory
+from scenevggt.pipeline.block import BlockGeometry
+
+from .config import SemanticsConfig
+from .ego import distance_and_bearing
+from .lifting import lift_mask
+from .masks import InstanceMask, erode_masks
+from .reid import ReidCandidate, ReidParams, ReidTarget, assign_reid
+from .seats import SeatRule, seat_answers
+from .segmenter import Segmenter, build_segmenter
+from .tracking import ListTracking, TrackingParams, track_list
+
+
+@dataclass
+class SemanticResult:
+    instance_ids: list[np.ndarray | None]  # uint16 per block frame (colour resolution), 0 = none, global ids
+    objects: list[ObjectState] = field(default_factory=list)
+    events: list[ChangeEvent] = field(default_factory=list)
+    seats: list[SeatAnswer] = field(default_factory=list)
+    diagnostics: dict[str, float] = field(default_factory=dict)  # stage timings (s) and sizes
+
+
+@dataclass
+class _CachedFrame:
+    """A processed frame's masks and the global id each mask got (0 = untracked), for reuse as keyframe."""
+
+    masks: list[InstanceMask]
+    ids: list[int]
+
+
+@dataclass
+class _Lifted:
+    points: np.ndarray  # [P, 3] all frames together
+    medians: np.ndarray  # [F, 3] one per frame with points
+    frame_ts: list[int]  # timestamps of those frames
+
+
+class SemanticStage:
+    def __init__(self, config: SemanticsConfig, seed: int, segmenter: Segmenter | None = None) -> None:
+        self.config = config.validate()
+        self.seed = int(seed)
+        self.segmenter = segmenter if segmenter is not None else build_segmenter(config)
+        self.memory = ObjectMemory(seed=self.seed, max_points=config.max_points_per_object,
+                                   max_medians=config.max_median_history, max_objects=config.max_objects)
+        self._cache: dict[int, _CachedFrame] = {}
+        self._up_sum = np.zeros(3)
+        c = config
+        self._tracking = TrackingParams(c.grid_step_px, c.min_query_points, c.max_query_points,
+                                        c.track_conf_threshold, c.min_votes)
+        self._reid = ReidParams(c.reid_iou_threshold, c.reid_use_iou, c.reid_chamfer_threshold_m, c.reid_chamfer_mode)
+        self._decay = DecayRules(c.eta, c.decay_unit, c.depth_tolerance_m, c.tau_vis, c.tau_area,
+                                 c.untracked_counts_as_detection, c.association_overlap, c.removed_epsilon,
+                                 c.moved_radius_m, c.reid_chamfer_threshold_m)
+        self._seats = SeatRule(list(c.seat_classes), list(c.occupant_classes), c.occupant_fraction, c.seat_margin_m,
+                               c.seat_headroom_m, max_age_s=c.seat_max_age_s, quantile=c.box_quantile)
+
+    # ------------------------------------------------------------------ public
+    def process(self, block: BlockGeometry) -> SemanticResult:
+        block_frames = block.block_frames
+        if self.segmenter is None:
+            return SemanticResult([None] * len(block_frames))
+        timings: dict[str, float] = {}
+        t_all = time.perf_counter()
+
+        t0 = time.perf_counter()
+        masks = self._segment_list(block)
+        timings["semantics.segment_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        shape = block.frames[0].rgb.shape[:2]
+        track_time = [0.0]
+
+        def timed_track(query):
+            t = time.perf_counter()
+            out = block.track(query)
+            track_time[0] += time.perf_counter() - t
+            return out
+
+        tracking = track_list(masks, shape, timed_track, self._tracking)
+        timings["semantics.track_backend_s"] = track_time[0]
+        timings["semantics.vote_s"] = time.perf_counter() - t0 - track_time[0]
+
+        t0 = time.perf_counter()
+        lifted = self._lift_tracklets(block, masks, tracking)
+        timings["semantics.lift_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        ids, events = self._assign_ids(block, masks, tracking, lifted)
+        timings["semantics.reid_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        now_ns = block_frames[-1].timestamp_ns if block_frames else block.frames[-1].timestamp_ns
+        views = self._views(block, masks, tracking)
+        observed = {ids[t.index] for t in tracking.tracklets if ids[t.index] and lifted[t.index] is not None
+                    and any(ts in self._block_ts(block) for ts in lifted[t.index].frame_ts)}
+        events += update_unobserved(self.memory, observed, views, self._decay, now_ns)
+        events += pair_moved(self.memory, self._decay, now_ns)
+        timings["semantics.memory_s"] = time.perf_counter() - t0
+
+        t0 = time.perf_counter()
+        instance_ids = self._instance_images(block, masks, tracking, ids)
+        self._remember_frames(block, masks, tracking, ids)
+        T_user = block.T_world_camera_raw[-1]
+        objects = self._object_states(T_user)
+        self._up_sum += -block.T_world_camera_raw[block.num_keyframes:, :3, 1].sum(axis=0)
+        seats = seat_answers(self.memory.live(), T_user, self.world_up(), now_ns, self._seats)
+        timings["semantics.ego_s"] = time.perf_counter() - t0
+
+        timings["semantics.total_s"] = time.perf_counter() - t_all
+        timings["semantics.objects"] = float(len(self.memory.objects))
+        timings["semantics.memory_points"] = float(self.memory.total_points())
+        timings["semantics.query_points"] = float(tracking.num_query_points)
+        events.sort(key=lambda e: (e.timestamp_ns, e.object_id, e.kind))
+        return SemanticResult(instance_ids, objects, events, seats, timings)
+
+    def world_up(self) -> np.ndarray:
+        """Configured up, or the mean of the cameras' -y axes so far (a handheld camera is roughly level)."""
+        if self.config.world_up is not None:
+            up = np.asarray(self.config.world_up, dtype=np.float64)
+        else:
+            up = self._up_sum if np.linalg.norm(self._up_sum) > 0 else np.array([0.0, -1.0, 0.0])
+        return up / np.linalg.norm(up)
+
+    # ------------------------------------------------------------------ steps
+    def _segment_list(self, block: BlockGeometry) -> list[list[InstanceMask]]:
+        out = []
+        for frame in block.frames:
+            cached = self._cache.get(frame.timestamp_ns)
+            if cached is not None:
+                out.append(cached.masks)
+                continue
+            raw = self.segmenter.segment(frame)
+            out.append(erode_masks(raw, self.config.erosion_px, self.config.min_mask_pixels))
+        return out
+
+    @staticmethod
+    def _block_ts(block: BlockGeometry) -> set[int]:
+        return {f.timestamp_ns for f in block.block_frames}
+
+    def _lift_tracklets(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[_Lifted | None]:
+        """Points of each tracklet: block frames always; keyframes too for tracklets without a known id
+        (they were never lifted under an id, and more views make re-identification surer)."""
+        c = self.config
+        out: list[_Lifted | None] = []
+        first = self._cache.get(block.frames[0].timestamp_ns)
+        for t in tracking.tracklets:
+            known = first is not None and first.ids[t.index] != 0
+            start = block.num_keyframes if known else 0
+            pts, meds, ts = [], [], []
+            for s in range(start, len(block.frames)):
+                m = t.masks[s]
+                if m is None:
+                    continue
+                conf = block.depth_conf[s] if block.depth_conf is not None else None
+                p = lift_mask(masks[s][m].mask, block.depth[s], conf, block.intrinsics[s],
+                              block.T_world_camera_raw[s], c.min_depth_conf, c.max_points_per_frame_instance)
+                if len(p) == 0:
+                    continue
+                pts.append(p)
+                meds.append(np.median(p, axis=0) if c.reid_use_median else p.mean(axis=0))
+                ts.append(block.frames[s].timestamp_ns)
+            out.append(_Lifted(np.concatenate(pts), np.stack(meds).astype(np.float32), ts) if pts else None)
+        return out
+
+    def _assign_ids(self, block: BlockGeometry, masks, tracking: ListTracking,
+                    lifted: list[_Lifted | None]) -> tuple[dict[int, int], list[ChangeEvent]]:
+        """Global id per tracklet (by frame-0 mask index): carried over, re-identified, or new."""
+        events: list[ChangeEvent] = []
+        ids: dict[int, int] = {}
+        first = self._cache.get(block.frames[0].timestamp_ns)
+        block_ts = self._block_ts(block)
+        claimed: set[int] = set()
+        fresh: list[int] = []
+        for t in tracking.tracklets:
+            prior = self.memory.resolve(first.ids[t.index]) if first is not None else 0
+            if prior and prior in self.memory.objects and prior not in claimed:
+                ids[t.index] = prior
+                claimed.add(prior)
+            else:
+                ids[t.index] = 0
+                if lifted[t.index] is not None:
+                    fresh.append(t.index)
+        # re-identification of the new tracklets against the memory (class-consistent, one-to-one)
+        q = self.config.box_quantile
+        cands, targets = [], []
+        for i in fresh:
+            lf = lifted[i]
+            lo, hi = (np.quantile(lf.points, [q, 1 - q], axis=0) if q > 0 else (lf.points.min(0), lf.points.max(0)))
+            cands.append(ReidCandidate(tracking.tracklets[i].class_name, lf.medians, lo, hi))
+        for obj in self.memory.live():
+            if obj.object_id in claimed:
+                continue
+            lo, hi = obj.box(q)
+            targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi))
+        matches = assign_reid(cands, targets, self._reid) if cands and targets else [None] * len(cands)
+        for i, match in zip(fresh, matches):
+            lf = lifted[i]
+            seen_block = [ts for ts in lf.frame_ts if ts in block_ts]
+            first_ts = min(lf.frame_ts)
+            if match is not None:
+                obj = self.memory.objects[match]
+                was = obj.state
+                ids[i] = match
+                claimed.add(match)
+                if was in (RETAINED, REMOVED) and seen_block:
+                    events.append(ChangeEvent(min(seen_block), match, obj.class_name, "reappeared",
+                                              None, "reactivated after removal" if was == REMOVED
+                                              else "re-identified"))
+                self._observe(obj, lf, block, block_ts, seen_block)
+            elif seen_block or block.num_keyframes == 0:
+                obj = self.memory.create(tracking.tracklets[i].class_name, lf.points, lf.medians, first_ts,
+                                         max(lf.frame_ts), block.block_index)
+                obj.observed_frames = seen_block
+                ids[i] = obj.object_id
+                claimed.add(obj.object_id)
+                events.append(ChangeEvent(first_ts, obj.object_id, obj.class_name, "appeared",
+                                          tuple(float(x) for x in obj.position), ""))
+        for t in tracking.tracklets:  # carried-over ids: add this block's observations
+            oid = ids[t.index]
+            if oid and t.index not in fresh and lifted[t.index] is not None:
+                obj = self.memory.objects[oid]
+                seen_block = [ts for ts in lifted[t.index].frame_ts if ts in block_ts]
+                if seen_block:
+                    if obj.state in (RETAINED, REMOVED):
+                        events.append(ChangeEvent(min(seen_block), oid, obj.class_name, "reappeared", None,
+                                                  "tracked again"))
+                    self._observe(obj, lifted[t.index], block, block_ts, seen_block)
+        for e in events:
+            if e.position is None:
+                e.position = tuple(float(x) for x in self.memory.objects[e.object_id].position)
+        return ids, events
+
+    def _observe(self, obj: MemoryObject, lf: _Lifted, block: BlockGeometry, block_ts: set[int],
+                 seen_block: list[int]) -> None:
+        if not seen_block:
+            return
+        self.memory.add_observation(obj, lf.points, lf.medians, max(seen_block), block.block_index)
+        obj.observed_frames = seen_block
+
+    def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
+        start = block.num_keyframes
+        frames = range(start, len(block.frames))
+        if self.config.visibility_frames == "last":
+            frames = [len(block.frames) - 1]
+        return [FrameView(block.frames[s].timestamp_ns, block.T_world_camera_raw[s], block.intrinsics[s],
+                          block.depth[s], tracking.labels[s], [m.class_name for m in masks[s]]) for s in frames]
+
+    def _instance_images(self, block: BlockGeometry, masks, tracking: ListTracking,
+                         ids: dict[int, int]) -> list[np.ndarray | None]:
+        out = []
+        for s in range(block.num_keyframes, len(block.frames)):
+            lut = np.zeros(len(masks[s]) + 1, dtype=np.uint16)
+            for m_idx, t_idx in enumerate(tracking.assignment[s]):
+                if t_idx >= 0:
+                    lut[m_idx + 1] = min(ids.get(int(t_idx), 0), 65535)
+            out.append(lut[tracking.labels[s]])
+        return out
+
+    def _remember_frames(self, block: BlockGeometry, masks, tracking: ListTracking, ids: dict[int, int]) -> None:
+        """Keep only this list's frames: the next list's keyframes are among them (bounded memory)."""
+        cache = {}
+        for s, frame in enumerate(block.frames):
+            frame_ids = [ids.get(int(t), 0) if t >= 0 else 0 for t in tracking.assignment[s]]
+            cache[frame.timestamp_ns] = _CachedFrame(masks[s], frame_ids)
+        self._cache = cache
+
+    def _object_states(self, T_user: np.ndarray) -> list[ObjectState]:
+        out = []
+        for obj in self.memory.live():
+            lo, hi = obj.box(self.config.box_quantile)
+            dist = bearing = None
+            if obj.state != REMOVED:
+                dist, bearing = distance_and_bearing(T_user, obj.position)
+            out.append(ObjectState(obj.object_id, obj.class_name, obj.state, float(obj.confidence),
+                                   tuple(float(x) for x in obj.position), tuple(float(x) for x in lo),
+                                   tuple(float(x) for x in hi), int(obj.first_seen_ns), int(obj.last_seen_ns),
+                                   dist, bearing))
+        return out
