@@ -1,0 +1,77 @@
+"""One evaluation run: trajectory metrics always, reconstruction and objects when asked / available."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from data_schemas import topics as T
+from data_schemas.reader import McapFile
+
+from .ate import AteResult, compute_ate, compute_rpe
+from .objects import evaluate_objects, read_timelines
+from .trajectory_io import load_trajectory
+
+
+@dataclass
+class EvalOptions:
+    alignment: str = "sim3"
+    max_diff: float = 0.01
+    offset: float = 0.0
+    pose: str = "raw"  # which estimated pose channel of an MCAP
+    rpe_delta: int = 1
+    recon: bool = False
+    recon_stride: int = 2
+    recon_voxel_m: float = 0.01
+    icp: bool = True
+    match_radius_m: float = 0.5
+    event_window_s: float = 2.0
+
+
+def _is_mcap(path: Path) -> bool:
+    return path.suffix.lower() not in (".txt", ".tum", ".csv")
+
+
+def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
+             options: EvalOptions | None = None) -> tuple[dict[str, Any], AteResult, list | None]:
+    """Returns (JSON-able report, the ATE result for plots, the estimate's object timeline or None)."""
+    options = options or EvalOptions()
+    est_path, gt_path = Path(estimate), Path(ground_truth)
+    est = load_trajectory(est_path, options.pose)
+    gt = load_trajectory(gt_path, "gt")
+    ate = compute_ate(gt, est, options.alignment, options.max_diff, options.offset)
+    rpe = compute_rpe(ate.reference, ate.estimate, options.rpe_delta)
+    report: dict[str, Any] = {
+        "estimate": str(est_path), "ground_truth": str(gt_path), "pose_channel": options.pose,
+        "alignment": options.alignment, "scale": ate.alignment.scale, "max_diff_s": options.max_diff,
+        "pairs": ate.pairs, "estimate_poses": ate.estimate_poses, "reference_poses": len(gt),
+        **{f"ate_{k}": v for k, v in ate.stats.items() if k != "sse"},
+        "rpe_delta_frames": rpe.delta, "rpe_pairs": rpe.pairs,
+        **{f"rpe_trans_{k}": v for k, v in rpe.stats.items() if k != "sse"},
+    }
+    timeline = None
+    if _is_mcap(est_path) and T.OBJECT_STATES in McapFile(est_path).topics():
+        est_objects = read_timelines(est_path, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS)
+        timeline = est_objects.objects
+        if _is_mcap(gt_path) and T.GT_OBJECTS in McapFile(gt_path).topics():
+            gt_objects = read_timelines(gt_path, T.GT_OBJECTS, T.GT_EVENTS, T.GT_SEATS)
+            m = evaluate_objects(gt_objects, est_objects, ate.alignment, options.match_radius_m,
+                                 options.event_window_s)
+            report["objects"] = {**asdict(m), "seat_accuracy": m.seat_accuracy}
+    if options.recon:
+        from scenevggt.errors import InputError
+
+        from .reconstruction import evaluate_reconstruction, gt_cloud_from_recording, map_points_from_output
+
+        if not (_is_mcap(est_path) and _is_mcap(gt_path)):
+            raise InputError("--recon needs the output MCAP and the input MCAP (with depth) as --gt")
+        r = evaluate_reconstruction(map_points_from_output(est_path),
+                                    gt_cloud_from_recording(gt_path, stride=options.recon_stride,
+                                                            gt_voxel_m=options.recon_voxel_m),
+                                    ate.alignment, icp=options.icp)
+        report.update({"recon_accuracy": r.accuracy_m, "recon_completion": r.completion_m,
+                       "recon_chamfer": r.chamfer_m, "recon_est_points": r.est_points,
+                       "recon_gt_points": r.gt_points, "recon_icp_fitness": r.icp_fitness})
+    return report, ate, timeline
