@@ -1,0 +1,43 @@
+"""The output MCAP of a live run (or of its replay with skips): block results through the contract's
+output encoders (`data_schemas.outputs`), written atomically like a replay's output."""
+
+from __future__ import annotations
+
+import os
+
+from data_schemas import topics as T
+from data_schemas.writer import McapWriter
+
+
+class BlockResultFile:
+    """`write(result)` per BlockResult; the file appears at `path` only when closed cleanly."""
+
+    def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *, force: bool = False,
+                 compression: str = "lz4") -> None:
+        from data_schemas.outputs import ObjectSceneEncoder
+
+        self.writer = McapWriter(path, metadata, metadata_name=T.REPLAY_METADATA, force=force,
+                                 compression=compression)
+        self.scene = ObjectSceneEncoder()
+        self.results = 0
+
+    def write(self, result) -> None:
+        from data_schemas.outputs import write_block_result
+
+        write_block_result(self.writer, result, self.scene)
+        self.results += 1
+
+    def close(self) -> None:
+        self.writer.close()
+
+    def abort(self) -> None:
+        self.writer.abort()
+
+    def __enter__(self) -> "BlockResultFile":
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
