@@ -77,9 +77,9 @@ class Aggregator(nn.Module):
         outputs: list[torch.Tensor | None] = []
         for i in range(self.depth):
             tokens = self._run(self.frame_blocks[i], tokens.reshape(b * s, p, c), pos)
-            frame_out = tokens.reshape(b, s, p, c)
+            frame_out = tokens.reshape(b, s, p, c) if i in keep_set else None
             tokens = self._run(self.global_blocks[i], tokens.reshape(b, s * p, c), pos_global)
-            if i in keep_set:
+            if frame_out is not None:
                 outputs.append(torch.cat([frame_out, tokens.reshape(b, s, p, c)], dim=-1))
             else:
                 outputs.append(None)
