@@ -1,0 +1,101 @@
+"""Write the synthetic recording as a TUM RGB-D sequence folder, so the TUM converter meets known answers.
+
+Layout (as the TUM .tgz releases): rgb/<stamp>.png (8-bit RGB), depth/<stamp>.png (16-bit, metres x 5000,
+0 = no data), rgb.txt / depth.txt / groundtruth.txt with TUM's three header lines (stamps in seconds,
+6 decimals: our stamps are whole microseconds, so they are exact), and `intrinsics.txt` (ours, not
+TUM's): colour and depth "width height fx fy cx cy". At 4:3 sizes the intrinsics equal the ROS
+defaults (525, 525, 319.5, 239.5 at 640x480) rescaled, which the TUM converter uses when a sequence
+name does not say fr1/fr2/fr3. The folder is built beside the target and renamed into place at the end.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from data_schemas.errors import OutputError
+from data_schemas.transforms import matrix_to_quat
+
+from ..common import ConversionReport, progress_bar
+from .config import SCENE_VERSION, SynthConfig
+from .generate import iter_synthetic_frames
+from .write_mcap import PNG_LEVEL
+
+TUM_DEPTH_SCALE = 5000.0
+BAG_NAME = f"scenevggt_synthetic_assistive_room_v{SCENE_VERSION}.bag"  # what the list headers name as source
+
+
+def tum_stamp(timestamp_ns: int) -> str:
+    """Exact decimal seconds with 6 decimals (integer arithmetic, no float rounding)."""
+    us = timestamp_ns // 1000
+    return f"{us // 1_000_000}.{us % 1_000_000:06d}"
+
+
+def tum_depth_png(depth_m: np.ndarray) -> np.ndarray:
+    scaled = np.nan_to_num(depth_m, nan=0.0) * TUM_DEPTH_SCALE
+    return np.clip(np.rint(scaled), 0, 65535).astype(np.uint16)
+
+
+def _prepare_target(target: Path, force: bool) -> None:
+    if target.exists():
+        if not force:
+            raise OutputError(f"{target}: output already exists (use --force to overwrite)")
+        if not target.is_dir():
+            raise OutputError(f"{target}: exists and is not a folder")
+        if any(target.iterdir()) and not (target / "rgb.txt").is_file():
+            raise OutputError(f"{target}: not empty and not a TUM folder (no rgb.txt): refusing to replace it")
+    if not target.parent.is_dir():
+        raise OutputError(f"{target}: output folder {target.parent} does not exist")
+
+
+def generate_synthetic_tum(path: str | os.PathLike, config: SynthConfig = SynthConfig(),
+                           force: bool = False, threads: int = 0) -> ConversionReport:
+    target = Path(path)
+    _prepare_target(target, force)
+    work = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent))
+    report = ConversionReport(output=target)
+    bar = progress_bar(config.frames, "synth tum")
+    try:
+        (work / "rgb").mkdir()
+        (work / "depth").mkdir()
+        rgb_lines = ["# color images", f"# file: '{BAG_NAME}'", "# timestamp filename"]
+        depth_lines = ["# depth maps", f"# file: '{BAG_NAME}'", "# timestamp filename"]
+        gt_lines = ["# ground truth trajectory", f"# file: '{BAG_NAME}'", "# timestamp tx ty tz qx qy qz qw"]
+        intr = dintr = None
+        for frame in iter_synthetic_frames(config, threads=threads):
+            stamp = tum_stamp(frame.timestamp_ns)
+            cv2.imwrite(str(work / "rgb" / f"{stamp}.png"), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR),
+                        [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL])
+            cv2.imwrite(str(work / "depth" / f"{stamp}.png"), tum_depth_png(frame.depth),
+                        [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL])
+            rgb_lines.append(f"{stamp} rgb/{stamp}.png")
+            depth_lines.append(f"{stamp} depth/{stamp}.png")
+            T = frame.T_world_camera
+            q = matrix_to_quat(T[:3, :3])
+            gt_lines.append(f"{stamp} " + " ".join(f"{v:.7f}" for v in (*T[:3, 3], *q)))
+            intr, dintr = frame.intrinsics, frame.depth_intrinsics
+            bar.update(1)
+        for name, lines in (("rgb.txt", rgb_lines), ("depth.txt", depth_lines), ("groundtruth.txt", gt_lines)):
+            (work / name).write_text("\n".join(lines) + "\n")
+        (work / "intrinsics.txt").write_text(
+            "# scenevggt synthetic scene: pinhole intrinsics, no distortion\n"
+            "# camera width height fx fy cx cy\n"
+            + "".join(f"{name} {c.width} {c.height} {c.fx!r} {c.fy!r} {c.cx!r} {c.cy!r}\n"
+                      for name, c in (("color", intr), ("depth", dintr))))
+        if target.exists():
+            shutil.rmtree(target)
+        os.replace(work, target)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    finally:
+        bar.close()
+    report.frames = report.pairs = config.frames
+    report.duration_s = (config.timestamp_ns(config.frames - 1) - config.timestamp_ns(0)) / 1e9
+    report.notes.append(f"TUM layout; convert with: scenevggt convert tum {target} -o OUT.mcap")
+    return report.finish()
