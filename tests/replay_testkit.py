@@ -14,7 +14,7 @@ import numpy as np
 
 from data_schemas import topics as T
 from data_schemas.json_messages import change_events_message, object_states_message, seat_answers_message
-from data_schemas.messages import calibration, compressed_image, depth_image_metres, pose_in_frame, raw_image
+from data_schemas.messages import calibration, compressed_image, depth_image_metres, pose_in_frame
 from data_schemas.records import CameraIntrinsics, ChangeEvent, ObjectState, SeatAnswer
 from data_schemas.writer import McapWriter
 from scenevggt.pipeline.results import BlockResult, FramePose
@@ -177,3 +177,21 @@ def make_pipeline_shifted(config) -> ScriptedPipeline:
     """A 'changed pipeline': poses 5 cm off the scripted one (regress must catch it)."""
     return ScriptedPipeline(block_size=config.geometry.block_size, seed=config.seed,
                             offset=PLANTED_OFFSET + np.array([0.05, 0.0, 0.0]))
+
+
+def make_pipeline_interrupting(config) -> ScriptedPipeline:
+    """Raises KeyboardInterrupt when the 6th frame is pushed (as Ctrl-C would)."""
+    return ScriptedPipeline(block_size=config.geometry.block_size, seed=config.seed, interrupt_at=5)
+
+
+def replay_to(input_path: Path, output_path: Path, *, block_size: int = 4, pipeline=None, **options):
+    """Replay with the scripted pipeline (progress off)."""
+    from scenevggt.config import PipelineConfig
+    from scenevggt.replay import ReplayOptions, replay
+
+    config = PipelineConfig()
+    config.geometry.block_size = block_size
+    config.threads = 1
+    options.setdefault("progress", False)
+    return replay(input_path, output_path, config, ReplayOptions(**options),
+                  pipeline=pipeline or ScriptedPipeline(block_size))

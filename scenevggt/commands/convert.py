@@ -25,7 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             continue
         module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
-        p.add_argument("-o", "--output", required=True, help="output .mcap file")
+        # a format may declare OUTPUT_OPTIONAL (rosbag: `--list` needs no output) and then checks -o itself
+        p.add_argument("-o", "--output", required=not getattr(module, "OUTPUT_OPTIONAL", False),
+                       help="output .mcap file")
         p.add_argument("--force", action="store_true", help="overwrite an existing output")
         p.add_argument("--no-verify", action="store_true", help="skip decoding every image to prove it valid")
         p.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
