@@ -66,8 +66,7 @@ def _check_structure(data: bytes, fmt: str, label: str) -> tuple[int, int]:
 
 
 def _pil_reason(exc: Exception) -> str:
-    text = str(exc).strip() or type(exc).__name__
-    return text[0].lower() + text[1:] if text else text
+    return (str(exc).strip() or type(exc).__name__).lower()
 
 
 def image_size(data: bytes, label: str) -> tuple[int, int]:

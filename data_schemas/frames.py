@@ -80,7 +80,7 @@ class FrameSource:
             recorded = self.metadata.get(M.ASSOCIATION_MAX_DT_S)
             if recorded:
                 try:
-                    depth_max_dt_ns = int(round(float(recorded) * 1e9))
+                    depth_max_dt_ns = int(round(float(recorded) * 1e9)) or DEFAULT_DEPTH_MAX_DT_NS
                 except ValueError:
                     pass
         self.depth_max_dt_ns = depth_max_dt_ns

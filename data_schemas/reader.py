@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import heapq
 import os
 import struct
 from dataclasses import dataclass, field
@@ -19,6 +20,8 @@ from .protobuf_classes import PROTOBUF_CLASSES
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _MAX_INTERVALS = 100_000  # bounded memory for the median interval of long channels
+_REORDER_MESSAGES = 4096  # reorder buffer for files without an index: at most this many messages ...
+_REORDER_BYTES = 64 * 1024 * 1024  # ... and this many payload bytes held
 
 
 @dataclass(frozen=True)
@@ -228,17 +231,31 @@ class McapFile:
                     yield item
                 return
             # No index (crashed writer, unchunked file): the library would sort the whole file in memory.
-            # Read linearly instead, and insist on file order == log-time order when that order was asked for.
+            # Read linearly; for log-time order, a bounded reorder buffer absorbs local disorder (sensors
+            # written a little out of step) and anything further out of order is an error, not a silent sort.
+            stream = NonSeekingReader(f).iter_messages(topics=topic_list, log_time_order=False, **kwargs)
+            if not log_time_order:
+                for item in stream:
+                    count += 1
+                    yield item
+                return
+            heap: list = []
+            held_bytes = 0
             last = None
-            for item in NonSeekingReader(f).iter_messages(topics=topic_list, log_time_order=False, **kwargs):
-                t = item[2].log_time
-                if log_time_order and last is not None and t < last:
-                    raise McapFormatError(
-                        f"{self.path}: has no index and its messages are not in log-time order "
-                        f"({item[1].topic} at t={t} ns after t={last} ns); run `scenevggt recover` to rebuild it")
-                last = t
+            for n, item in enumerate(stream):
+                heapq.heappush(heap, (item[2].log_time, n, item))
+                held_bytes += len(item[2].data)
+                while heap and (len(heap) > _REORDER_MESSAGES or held_bytes > _REORDER_BYTES):
+                    last = self._pop_in_order(heap, last)
+                    held_bytes -= len(last[1][2].data)
+                    count += 1
+                    yield last[1]
+                    last = last[0]
+            while heap:
+                last = self._pop_in_order(heap, last)
                 count += 1
-                yield item
+                yield last[1]
+                last = last[0]
         except (McapError, struct.error, ValueError, EOFError) as exc:
             if self.truncated:
                 raise McapFormatError(f"{self.path}: file is truncated (no MCAP footer; it ends mid-record after "
@@ -247,6 +264,14 @@ class McapFile:
                                   f"if the file was cut short, try `scenevggt recover`") from None
         finally:
             f.close()
+
+    def _pop_in_order(self, heap: list, last: int | None) -> tuple[int, Any]:
+        t, _, item = heapq.heappop(heap)
+        if last is not None and t < last:
+            raise McapFormatError(
+                f"{self.path}: has no index and its messages are too far out of log-time order to stream "
+                f"({item[1].topic} at t={t} ns after t={last} ns); run `scenevggt recover` to rebuild it")
+        return t, item
 
     def scan(self, keep_stamps: Iterable[str] = ()) -> "ScanResult":
         """One pass in file order over every message without decoding payloads (for `info` and checks).

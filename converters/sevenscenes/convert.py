@@ -90,7 +90,7 @@ def convert_sevenscenes(src: Path, output: Path, options: SevenScenesOptions | N
         M.DEPTH_INVALID: "0", M.DEPTH_REGISTERED: False, M.CAMERA_MODEL: camera_model,
         M.DISTORTION_MODEL: intr.distortion_model, M.TIME_SOURCE: M.TIME_SOURCE_SYNTHESISED,
         M.TIME_SYNTHESIS: f"frame_index / {FRAME_RATE_HZ} Hz from t=0 (7-Scenes has no timestamps)",
-        M.ASSOCIATION_MAX_DT_S: "0.0", M.UNPAIRED_COLOR: "kept", M.HAS_GROUNDTRUTH: bool(poses), M.HAS_IMU: False,
+        M.ASSOCIATION_MAX_DT_S: "0.02", M.UNPAIRED_COLOR: "kept", M.HAS_GROUNDTRUTH: bool(poses), M.HAS_IMU: False,
         M.COLOR_FRAMES: len(colors), M.DEPTH_FRAMES: len(depths), M.PAIRED_FRAMES: len(depths),
     })
     plan = RecordingPlan(color=colors, depth=depths, color_intrinsics=intr, depth_intrinsics=intr,
