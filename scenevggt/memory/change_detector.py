@@ -1,5 +1,8 @@
 """Per-block state update of the objects not observed in the block (paper, Change detection, Alg. 1).
 
+tau_area is the visible projected area as a fraction of the image; objects whose visible projection is
+smaller than `min_missable_pixels` are never penalised (a segmenter drops masks that small).
+
 An object observed in the block is RECENT with c = 1 (the stage does that when it adds the observation).
 Every other object is projected into the block's cameras: out of view in all of them -> RETAINED, no
 penalty; in view, passing the depth test (f_vis > tau_vis, in-view share > tau_area) and no detection
@@ -43,6 +46,7 @@ class DecayRules:
     removed_epsilon: float = 1e-5
     moved_radius_m: float = 5.0
     min_moved_distance_m: float = 0.3
+    min_missable_pixels: int = 0  # a visible projection smaller than this is no evidence of absence
 
 
 def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.ndarray, overlap: float) -> bool:
@@ -65,6 +69,8 @@ def misses_in_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules
         in_view = True
         if vis.f_vis <= rules.tau_vis or vis.area_fraction <= rules.tau_area:
             continue  # occluded (depth test fails) or a sliver at the border: no penalty
+        if vis.visible_pixels < rules.min_missable_pixels:
+            continue  # too small to have been segmented: not seeing it says nothing
         if rules.untracked_counts_as_detection and _detected_by_mask(obj, view, vis.visible_u, vis.visible_v,
                                                                      rules.association_overlap):
             continue

@@ -16,15 +16,23 @@ class Visibility:
     visible: int  # of those, z_proj <= z_obs + delta
     visible_u: np.ndarray  # int pixel columns of the visible points
     visible_v: np.ndarray  # int pixel rows
+    image_pixels: int = 0  # width x height of the camera tested
 
     @property
     def f_vis(self) -> float:
         return self.visible / self.in_view if self.in_view else 0.0
 
     @property
+    def visible_pixels(self) -> int:
+        """Distinct pixels the visible points land on: the visible projected area (a lower bound)."""
+        if len(self.visible_u) == 0:
+            return 0
+        return int(len(np.unique(self.visible_v.astype(np.int64) * 1_000_003 + self.visible_u)))
+
+    @property
     def area_fraction(self) -> float:
-        """Share of the object's points that project into the image (small edge slivers score low)."""
-        return self.in_view / self.total if self.total else 0.0
+        """Visible projected area as a fraction of the image (slivers at the border score low)."""
+        return self.visible_pixels / self.image_pixels if self.image_pixels else 0.0
 
 
 def object_visibility(points: np.ndarray, T_world_camera: np.ndarray, intrinsics: CameraIntrinsics,
@@ -33,7 +41,7 @@ def object_visibility(points: np.ndarray, T_world_camera: np.ndarray, intrinsics
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(pts) == 0:
         empty = np.zeros(0, dtype=np.int64)
-        return Visibility(0, 0, 0, empty, empty)
+        return Visibility(0, 0, 0, empty, empty, int(depth.shape[0] * depth.shape[1]))
     T_camera_world = np.linalg.inv(T_world_camera)
     cam = pts @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
     z = cam[:, 2]
@@ -48,4 +56,4 @@ def object_visibility(points: np.ndarray, T_world_camera: np.ndarray, intrinsics
     z_obs = depth[vi, ui].astype(np.float64)
     with np.errstate(invalid="ignore"):
         vis = z <= z_obs + delta  # NaN observed depth: cannot confirm, not visible
-    return Visibility(len(pts), int(inside.sum()), int(vis.sum()), ui[vis], vi[vis])
+    return Visibility(len(pts), int(inside.sum()), int(vis.sum()), ui[vis], vi[vis], int(h * w))

@@ -49,6 +49,9 @@ class SemanticsConfig:
     # --- re-identification ---
     reid_iou_threshold: float = 0.3  # 3D box IoU above which a new tracklet joins an object (paper; absent in code)
     reid_use_iou: bool = True  # authors' code: False (Chamfer only)
+    # ours, besides IoU: intersection over the smaller box. A partly occluded view (a chair behind its
+    # sitter) has a small box inside the full view's box; IoU alone misses that. None = IoU only (paper).
+    reid_containment_threshold: float | None = 0.6
     reid_chamfer_threshold_m: float = 0.3  # paper and authors
     reid_chamfer_mode: str = "mean"  # "mean" (paper: Chamfer) or "min" (authors: min of directed means)
     reid_use_median: bool = True  # paper: per-frame median points; authors: per-frame mean
@@ -59,7 +62,10 @@ class SemanticsConfig:
     visibility_frames: str = "block"  # "block" (paper) or "last" (authors)
     depth_tolerance_m: float = 0.001  # delta of z_proj <= z_obs + delta (paper: 1 mm)
     tau_vis: float = 0.0  # decay only if f_vis > tau_vis (paper 0; authors 0.5)
-    tau_area: float = 0.0  # skip decay when the in-view fraction of the object's points is <= tau_area
+    tau_area: float = 0.0  # skip decay when the visible projection covers <= this fraction of the image
+    # ours: an object whose visible projection covers fewer pixels than this cannot be "missed" — the
+    # segmenter's masks that small are dropped (min_mask_pixels, erosion), so not seeing one is no evidence
+    min_missable_pixels: int = 60
     untracked_counts_as_detection: bool = True  # an "untracked" same-class mask over the object's projection
     association_overlap: float = 0.25  # ... covering this fraction of its visible points counts as seeing it
     removed_epsilon: float = 1e-5  # c <= this is REMOVED (authors)
@@ -71,6 +77,8 @@ class SemanticsConfig:
     occupant_fraction: float = 0.2  # share of an occupant's points inside the seat's column that occupies it
     seat_margin_m: float = 0.05  # the seat footprint grows by this before the test
     seat_headroom_m: float = 1.0  # how far above the seat's top an occupant's points may reach
+    seat_contact_m: float = 0.1  # contact test: seat points this close to an occupant ...
+    seat_contact_fraction: float = 0.5  # ... making up this share of the seat's points occupy it
     seat_max_age_s: float = 2.0  # a seat not observed within this time is "unknown"
     world_up: list[float] | None = None  # None: estimated from the cameras' -y axes (handheld, roughly level)
     ahead_deg: float = 10.0  # |bearing| below this reads "straight ahead"

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import open3d as o3d
 
 
 def box_iou(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.ndarray) -> float:
@@ -23,8 +22,18 @@ def box_iou(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.n
     return vi / union if union > 0 else 0.0
 
 
-def _cloud(points: np.ndarray) -> o3d.geometry.PointCloud:
-    return o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64).reshape(-1, 3)))
+def box_containment(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.ndarray) -> float:
+    """Intersection over the smaller box's volume: 1 when one box lies inside the other.
+
+    Why besides IoU: an object seen only in part (a chair behind the person sitting on it) has a small box
+    inside the box of its later, full view; their IoU is small although they are the same object.
+    """
+    inter = np.clip(np.minimum(a_max, b_max) - np.maximum(a_min, b_min), 0, None)
+    vi = float(np.prod(inter))
+    va = float(np.prod(np.clip(np.asarray(a_max) - a_min, 0, None)))
+    vb = float(np.prod(np.clip(np.asarray(b_max) - b_min, 0, None)))
+    smaller = min(va, vb)
+    return vi / smaller if smaller > 0 else 0.0
 
 
 def chamfer_distance(a: np.ndarray, b: np.ndarray, mode: str = "mean") -> float:
@@ -32,9 +41,9 @@ def chamfer_distance(a: np.ndarray, b: np.ndarray, mode: str = "mean") -> float:
     paper's Chamfer); "min" takes the smaller one (the authors' code). inf when either set is empty."""
     if len(a) == 0 or len(b) == 0:
         return float("inf")
-    ca, cb = _cloud(a), _cloud(b)
-    ab = float(np.mean(np.asarray(ca.compute_point_cloud_distance(cb))))
-    ba = float(np.mean(np.asarray(cb.compute_point_cloud_distance(ca))))
+    # median sets are small (one point per frame, bounded history): a dense distance matrix is cheapest
+    d = np.linalg.norm(np.asarray(a, np.float64)[:, None, :] - np.asarray(b, np.float64)[None, :, :], axis=2)
+    ab, ba = float(d.min(axis=1).mean()), float(d.min(axis=0).mean())
     return min(ab, ba) if mode == "min" else 0.5 * (ab + ba)
 
 
@@ -61,18 +70,28 @@ class ReidTarget:
 class ReidParams:
     iou_threshold: float = 0.3
     use_iou: bool = True
+    containment_threshold: float | None = 0.6  # None: IoU only (the paper)
     chamfer_threshold_m: float = 0.3
     chamfer_mode: str = "mean"
 
 
 def match_score(c: ReidCandidate, t: ReidTarget, params: ReidParams) -> tuple[bool, float, float]:
-    """(matches, chamfer distance, box IoU); different classes never match."""
+    """(matches, chamfer distance, box overlap); different classes never match.
+
+    The overlap reported is the IoU, or the containment when only that passed its threshold."""
     if c.class_name != t.class_name:
         return False, float("inf"), 0.0
     d = chamfer_distance(c.medians, t.medians, params.chamfer_mode)
-    iou = box_iou(c.box_min, c.box_max, t.box_min, t.box_max) if params.use_iou else 0.0
-    ok = d <= params.chamfer_threshold_m or (params.use_iou and iou >= params.iou_threshold)
-    return ok, d, iou
+    ok = d <= params.chamfer_threshold_m
+    overlap = 0.0
+    if params.use_iou:
+        overlap = box_iou(c.box_min, c.box_max, t.box_min, t.box_max)
+        ok = ok or overlap >= params.iou_threshold
+        if not ok and params.containment_threshold is not None:
+            contained = box_containment(c.box_min, c.box_max, t.box_min, t.box_max)
+            if contained >= params.containment_threshold:
+                ok, overlap = True, contained
+    return ok, d, overlap
 
 
 def assign_reid(candidates: list[ReidCandidate], targets: list[ReidTarget], params: ReidParams) -> list[int | None]:
@@ -80,9 +99,9 @@ def assign_reid(candidates: list[ReidCandidate], targets: list[ReidTarget], para
     pairs = []
     for i, c in enumerate(candidates):
         for t in targets:
-            ok, d, iou = match_score(c, t, params)
+            ok, d, overlap = match_score(c, t, params)
             if ok:
-                pairs.append((d, -iou, i, t.object_id))
+                pairs.append((d, -overlap, i, t.object_id))
     pairs.sort()
     result: list[int | None] = [None] * len(candidates)
     taken: set[int] = set()

@@ -4,7 +4,10 @@ The 3D rule (gravity-aligned, so it needs the world's up direction): an occupant
 least `occupant_fraction` of its points lie in the seat's column — inside the seat's horizontal
 footprint (grown by `seat_margin_m`), above the seat's lower part (legs: the lowest `min_height_fraction`
 of its height) and below its top plus `headroom_m`. So a bag on the seat or a sitting person counts; a
-bag on the floor beside it or a person standing next to it does not. A seat not observed within
+bag on the floor beside it or a person standing next to it does not. A second test covers seats seen
+only around their occupant (a chair hidden by the person on it shows just its legs, whose footprint
+is too small for the column test): the seat is occupied when at least `contact_fraction` of the seat's
+points lie within `contact_m` of the occupant's points. A seat not observed within
 `max_age_s` of the query time is "unknown": we cannot claim it is still free.
 """
 
@@ -30,6 +33,8 @@ class SeatRule:
     min_height_fraction: float = 0.3
     max_age_s: float = 2.0
     quantile: float = 0.02
+    contact_m: float = 0.1
+    contact_fraction: float = 0.5
 
 
 def gravity_basis(up: np.ndarray) -> np.ndarray:
@@ -58,6 +63,40 @@ def occupancy_fraction(seat_points: np.ndarray, occupant_points: np.ndarray, up:
     return float(inside.mean())
 
 
+def contact_fraction(seat_points: np.ndarray, occupant_points: np.ndarray, radius_m: float) -> float:
+    """Share of the seat's points within `radius_m` of the occupant's nearest point."""
+    if len(seat_points) == 0 or len(occupant_points) == 0:
+        return 0.0
+    import open3d as o3d  # heavy import, only when a seat has a candidate occupant
+
+    seat_points = _thin(seat_points, 1024)
+    seat = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(seat_points, np.float64)))
+    occ = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(occupant_points, np.float64)))
+    return float((np.asarray(seat.compute_point_cloud_distance(occ)) <= radius_m).mean())
+
+
+def _thin(points: np.ndarray, n: int) -> np.ndarray:
+    """Every k-th point down to about n (deterministic): shares do not need every point."""
+    step = max(1, len(points) // n)
+    return np.asarray(points)[::step]
+
+
+def occupies(seat_points: np.ndarray, occupant_points: np.ndarray, up: np.ndarray, rule: SeatRule) -> bool:
+    """The documented rule: column test or contact test (module docstring)."""
+    if occupancy_fraction(seat_points, occupant_points, up, rule) >= rule.occupant_fraction:
+        return True
+    return contact_fraction(seat_points, occupant_points, rule.contact_m) >= rule.contact_fraction
+
+
+def _near(a: MemoryObject, b: MemoryObject, slack_m: float = 0.3) -> bool:
+    """Cheap pre-test: the boxes come within `slack_m` (most seat/occupant pairs are far apart)."""
+    if len(a.points) == 0 or len(b.points) == 0:
+        return False
+    a_lo, a_hi = a.points.min(axis=0), a.points.max(axis=0)
+    b_lo, b_hi = b.points.min(axis=0), b.points.max(axis=0)
+    return bool(np.all(a_lo - slack_m <= b_hi) and np.all(b_lo - slack_m <= a_hi))
+
+
 def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray, now_ns: int,
                  rule: SeatRule) -> list[SeatAnswer]:
     """Every remembered seat with free / occupied / unknown, distance and bearing from the user; nearest first."""
@@ -65,8 +104,7 @@ def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray
     occupants = [o for o in objects if o.class_name in rule.occupant_classes and o.state != REMOVED]
     answers = []
     for seat in seats:
-        occ = [o.object_id for o in occupants
-               if occupancy_fraction(seat.points, o.points, up, rule) >= rule.occupant_fraction]
+        occ = [o.object_id for o in occupants if _near(seat, o) and occupies(seat.points, o.points, up, rule)]
         recent = (now_ns - seat.last_seen_ns) <= rule.max_age_s * 1e9
         status = "occupied" if occ and recent else ("free" if recent else "unknown")
         pos = seat.position

@@ -66,12 +66,14 @@ class SemanticStage:
         c = config
         self._tracking = TrackingParams(c.grid_step_px, c.min_query_points, c.max_query_points,
                                         c.track_conf_threshold, c.min_votes)
-        self._reid = ReidParams(c.reid_iou_threshold, c.reid_use_iou, c.reid_chamfer_threshold_m, c.reid_chamfer_mode)
+        self._reid = ReidParams(c.reid_iou_threshold, c.reid_use_iou, c.reid_containment_threshold,
+                                c.reid_chamfer_threshold_m, c.reid_chamfer_mode)
         self._decay = DecayRules(c.eta, c.decay_unit, c.depth_tolerance_m, c.tau_vis, c.tau_area,
                                  c.untracked_counts_as_detection, c.association_overlap, c.removed_epsilon,
-                                 c.moved_radius_m, c.reid_chamfer_threshold_m)
+                                 c.moved_radius_m, c.reid_chamfer_threshold_m, c.min_missable_pixels)
         self._seats = SeatRule(list(c.seat_classes), list(c.occupant_classes), c.occupant_fraction, c.seat_margin_m,
-                               c.seat_headroom_m, max_age_s=c.seat_max_age_s, quantile=c.box_quantile)
+                               c.seat_headroom_m, max_age_s=c.seat_max_age_s, quantile=c.box_quantile,
+                               contact_m=c.seat_contact_m, contact_fraction=c.seat_contact_fraction)
 
     # ------------------------------------------------------------------ public
     def process(self, block: BlockGeometry) -> SemanticResult:
