@@ -15,6 +15,7 @@ from converters.common import CONVERTER_VERSION, ConversionReport, progress
 from converters.phone_common import (CLOCK_NOTE, CONFIDENCE_NOTE, POSE_NOTE, PhoneCaptureWriter, arkit_to_opencv,
                                      depth_mapping_note, seconds_to_ns)
 from data_schemas import CONTRACT_VERSION
+from data_schemas import metadata as M
 from data_schemas import topics as T
 from data_schemas.records import CameraIntrinsics
 from data_schemas.transforms import pose_matrix
@@ -78,16 +79,16 @@ def convert_record3d(source: str | Path, output: str | Path, *, force: bool = Fa
             notes.append("other metadata: " + ", ".join(f"{k}={json_short(v)}" for k, v in sorted(m.extra.items())))
         if len(m.poses) < n:
             report.dropped["frames without a pose"] = n - len(m.poses)
-        metadata = {
-            "source_format": "record3d", "dataset": "Record3D capture", "sequence": src.stem, "source_name": src.name,
-            "converter": "converters.record3d", "converter_version": CONVERTER_VERSION,
-            "contract_version": CONTRACT_VERSION, "depth_units": "metres", "depth_encoding": "32FC1",
-            "depth_invalid": "0 or NaN", "depth_registered": "false", "camera_model": "record3d metadata K",
-            "distortion_model": "plumb_bob", "time_source": "recorded" if recorded else "synthesised",
-            "has_groundtruth": "true", "has_imu": "false",
-        }
-        if not recorded:
-            metadata["time_synthesis"] = f"frame_index / {m.fps:g} Hz (metadata fps) from 0"
+        metadata = M.recording_metadata(**{
+            M.SOURCE_FORMAT: "record3d", M.DATASET: "Record3D capture", M.SEQUENCE: src.stem, M.SOURCE_NAME: src.name,
+            M.CONVERTER: "converters.record3d", M.CONVERTER_VERSION: CONVERTER_VERSION,
+            M.CONTRACT_VERSION: CONTRACT_VERSION, M.DEPTH_UNITS: M.DEPTH_UNITS_METRES, M.DEPTH_ENCODING: "32FC1",
+            M.DEPTH_INVALID: "0 or NaN", M.DEPTH_REGISTERED: False, M.CAMERA_MODEL: "record3d metadata K",
+            M.DISTORTION_MODEL: "plumb_bob",
+            M.TIME_SOURCE: M.TIME_SOURCE_RECORDED if recorded else M.TIME_SOURCE_SYNTHESISED,
+            M.TIME_SYNTHESIS: None if recorded else f"frame_index / {m.fps:g} Hz (metadata fps) from 0",
+            M.HAS_GROUNDTRUTH: True, M.HAS_IMU: False,
+        })
         channel_meta = {
             T.COLOR_IMAGE: {"source": "rgbd/<i>.jpg", "encoding": "jpeg as recorded (passed through)",
                             "clock": CLOCK_NOTE if recorded else "frame index / fps"},
@@ -132,8 +133,8 @@ def convert_record3d(source: str | Path, output: str | Path, *, force: bool = Fa
                 notes.append(f"depth: {depth_mapping_note(color_intr, depth_intr)}")
                 notes.append(f"confidence: {CONFIDENCE_NOTE}")
             report.notes = notes
-            mcap.metadata.update({"color_frames": str(n), "depth_frames": str(depth_frames),
-                                  "paired_frames": str(depth_frames), "notes": "; ".join(notes)})
+            mcap.metadata.update({M.COLOR_FRAMES: str(n), M.DEPTH_FRAMES: str(depth_frames),
+                                  M.PAIRED_FRAMES: str(depth_frames), M.NOTES: "; ".join(notes)})
     finally:
         archive.close()
     return report.finish()

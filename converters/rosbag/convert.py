@@ -14,6 +14,7 @@ import numpy as np
 
 from converters.common import CONVERTER_VERSION, ConversionReport, progress
 from data_schemas import CONTRACT_VERSION
+from data_schemas import metadata as M
 from data_schemas import topics as T
 from data_schemas.association import associate
 from data_schemas.json_messages import imu_message
@@ -211,13 +212,13 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
             notes.append("colour: raw sensor_msgs/Image encoded as PNG (lossless)")
         else:
             notes.append("colour: sensor_msgs/CompressedImage bytes passed through")
-        metadata = {"source_format": "rosbag", "dataset": "ROS bag", "sequence": bag.stem, "source_name": bag.name,
-                    "converter": "converters.rosbag", "converter_version": CONVERTER_VERSION,
-                    "contract_version": CONTRACT_VERSION, "depth_units": "none", "depth_encoding": "",
-                    "camera_model": f"camera_info {roles['camera_info']}",
-                    "distortion_model": plan.color_info.distortion_model, "time_source": "recorded",
-                    "has_groundtruth": "true" if plan.gt_offset is not None else "false",
-                    "has_imu": "true" if "imu" in roles else "false"}
+        metadata = M.recording_metadata(**{
+            M.SOURCE_FORMAT: "rosbag", M.DATASET: "ROS bag", M.SEQUENCE: bag.stem, M.SOURCE_NAME: bag.name,
+            M.CONVERTER: "converters.rosbag", M.CONVERTER_VERSION: CONVERTER_VERSION,
+            M.CONTRACT_VERSION: CONTRACT_VERSION, M.DEPTH_UNITS: M.DEPTH_UNITS_NONE, M.DEPTH_ENCODING: "",
+            M.CAMERA_MODEL: f"camera_info {roles['camera_info']}", M.DISTORTION_MODEL: plan.color_info.distortion_model,
+            M.TIME_SOURCE: M.TIME_SOURCE_RECORDED, M.HAS_GROUNDTRUTH: plan.gt_offset is not None,
+            M.HAS_IMU: "imu" in roles})
         channel_meta = {T.COLOR_IMAGE: {"source_topic": roles["color"], "source_frame_id": plan.camera_frame,
                                         "encoding": "png (lossless, from raw Image)" if plan.color_type == IMAGE
                                         else "as recorded (CompressedImage passed through)"},
@@ -297,8 +298,9 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
                 notes.append(f"depth encodings mixed in the bag: {', '.join(sorted(depth_encodings))}")
             if depth_encodings:
                 first = sorted(depth_encodings)[0]
-                mcap.metadata.update({"depth_units": "metres" if first == DEPTH_METRES else "millimetres",
-                                      "depth_encoding": first, "depth_invalid": "0 or NaN"})
+                mcap.metadata.update({M.DEPTH_UNITS: M.DEPTH_UNITS_METRES if first == DEPTH_METRES
+                                      else M.DEPTH_UNITS_MILLIMETRES,
+                                      M.DEPTH_ENCODING: first, M.DEPTH_INVALID: "0 or NaN"})
             if header_fallback:
                 notes.append(f"{header_fallback} messages had a zero header.stamp: their bag time was used")
             if plan.gt_offset is not None:
@@ -308,9 +310,9 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
             report.frames, report.pairs, report.dropped = len(color_stamps), pairs, dropped
             report.duration_s = (color_stamps[-1] - color_stamps[0]) / 1e9
             report.notes = notes
-            mcap.metadata.update({"color_frames": str(len(color_stamps)), "depth_frames": str(len(depth_stamps)),
-                                  "paired_frames": str(pairs), "association_max_dt_s": "0.02",
-                                  "notes": "; ".join(notes)})
+            mcap.metadata.update({M.COLOR_FRAMES: str(len(color_stamps)), M.DEPTH_FRAMES: str(len(depth_stamps)),
+                                  M.PAIRED_FRAMES: str(pairs), M.ASSOCIATION_MAX_DT_S: "0.02",
+                                  M.NOTES: "; ".join(notes)})
     return report.finish()
 
 

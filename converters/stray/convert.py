@@ -17,6 +17,7 @@ from converters.common import CONVERTER_VERSION, ConversionReport, progress
 from converters.phone_common import (CLOCK_NOTE, CONFIDENCE_NOTE, POSE_NOTE, PhoneCaptureWriter, arkit_to_opencv,
                                      depth_mapping_note)
 from data_schemas import CONTRACT_VERSION
+from data_schemas import metadata as M
 from data_schemas import topics as T
 from data_schemas.records import CameraIntrinsics
 from data_schemas.writer import McapWriter
@@ -97,20 +98,19 @@ def convert_stray(source: str | Path, output: str | Path, *, force: bool = False
             notes.append(f"imu: source accelerometer unit {imu.source_unit} ({how}, median |a| = "
                          f"{imu.median_norm:.4g}), stored in m/s^2 (g = 9.80665); CoreMotion device axes and sign")
         channel_meta = _channel_metadata(jpeg_quality, kind, imu)
-        metadata = {
-            "source_format": "stray", "dataset": "Stray Scanner capture", "sequence": src.name,
-            "source_name": src.name, "converter": "converters.stray", "converter_version": CONVERTER_VERSION,
-            "contract_version": CONTRACT_VERSION,
-            "depth_units": "millimetres" if kind in (D.PNG16, D.NPY) else "none",
-            "depth_encoding": "16UC1" if kind in (D.PNG16, D.NPY) else "", "depth_invalid": "0",
-            "depth_registered": "false",
-            "camera_model": "stray odometry.csv per-frame fx fy cx cy" if odo.rows[0].intrinsics else
-            "stray camera_matrix.csv", "distortion_model": "plumb_bob",
-            "time_source": "recorded" if odo.has_timestamps else "synthesised",
-            "has_groundtruth": "true", "has_imu": "true" if imu is not None and imu.samples else "false",
-        }
-        if not odo.has_timestamps:
-            metadata["time_synthesis"] = f"frame_index / {video.fps:g} Hz (rgb.mp4 frame rate) from 0"
+        metadata = M.recording_metadata(**{
+            M.SOURCE_FORMAT: "stray", M.DATASET: "Stray Scanner capture", M.SEQUENCE: src.name,
+            M.SOURCE_NAME: src.name, M.CONVERTER: "converters.stray", M.CONVERTER_VERSION: CONVERTER_VERSION,
+            M.CONTRACT_VERSION: CONTRACT_VERSION,
+            M.DEPTH_UNITS: M.DEPTH_UNITS_MILLIMETRES if kind in (D.PNG16, D.NPY) else M.DEPTH_UNITS_NONE,
+            M.DEPTH_ENCODING: "16UC1" if kind in (D.PNG16, D.NPY) else "", M.DEPTH_INVALID: "0",
+            M.DEPTH_REGISTERED: "false",
+            M.CAMERA_MODEL: "stray odometry.csv per-frame fx fy cx cy" if odo.rows[0].intrinsics else
+            "stray camera_matrix.csv", M.DISTORTION_MODEL: "plumb_bob",
+            M.TIME_SOURCE: M.TIME_SOURCE_RECORDED if odo.has_timestamps else M.TIME_SOURCE_SYNTHESISED,
+            M.TIME_SYNTHESIS: None if odo.has_timestamps else f"frame_index / {video.fps:g} Hz (rgb.mp4 frame rate) from 0",
+            M.HAS_GROUNDTRUTH: True, M.HAS_IMU: imu is not None and bool(imu.samples),
+        })
         with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta) as mcap:
             writer = PhoneCaptureWriter(mcap)
             counts = _write_frames(src, odo, K, kind, convention, video, writer, imu, jpeg_quality, verify)
@@ -135,8 +135,8 @@ def convert_stray(source: str | Path, output: str | Path, *, force: bool = False
                 notes.append(f"depth: {counts.depth_note}")
                 notes.append(f"confidence: {CONFIDENCE_NOTE}")
             report.notes = notes
-            mcap.metadata.update({"color_frames": str(decoded), "depth_frames": str(depth_frames),
-                                  "paired_frames": str(depth_frames), "notes": "; ".join(notes)})
+            mcap.metadata.update({M.COLOR_FRAMES: str(decoded), M.DEPTH_FRAMES: str(depth_frames),
+                                  M.PAIRED_FRAMES: str(depth_frames), M.NOTES: "; ".join(notes)})
     finally:
         video.close()
     return report.finish()
