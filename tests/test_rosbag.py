@@ -139,7 +139,7 @@ def make_bag(path: Path, flavour: str, *, n: int = 4, color: str = "rgb8", depth
             msg = b.compressed(t_c, "/openni_rgb_optical_frame", jpeg, "rgb8; jpeg compressed bgr8")
         else:
             msg = b.image(t_c, "/openni_rgb_optical_frame", rgb, color)
-        records.append((t_c + 4_000_000, "color", msg))  # recorded 4 ms after capture: header.stamp must win
+        records.append((t_c + 30_000_000, "color", msg))  # recorded 30 ms late: header.stamp must win
         expected["rgb"].append(rgb)
         expected["color_t"].append(t_c)
         records.append((t_c + 1_000_000, "info", b.camera_info(t_c, "/openni_rgb_optical_frame", K, DIST)))
@@ -184,6 +184,13 @@ def make_bag(path: Path, flavour: str, *, n: int = 4, color: str = "rgb8", depth
     return expected
 
 
+def _file_order_log_times(path: Path) -> list[int]:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        return [m.log_time for _, _, m in make_reader(f).iter_messages(log_time_order=False)]
+
+
 def _by_topic(path: Path) -> dict[str, list]:
     out: dict[str, list] = {}
     for m in McapFile(path).messages():
@@ -205,6 +212,8 @@ def test_bag_converts_exactly(tmp_path, flavour, color, depth, assert_valid_mcap
     msgs = _by_topic(out)
     assert report.frames == 4 and report.pairs == 4
     assert "/cortex_marker_array_stand_in" not in McapFile(out).topics()
+    times = _file_order_log_times(out)
+    assert times == sorted(times)  # written in stamp order although the bag is in record order
 
     color_msgs = msgs[T.COLOR_IMAGE]
     assert [m.log_time_ns for m in color_msgs] == expected["color_t"]  # header.stamp, not bag time

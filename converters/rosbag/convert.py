@@ -27,6 +27,7 @@ from scenevggt.errors import InputError
 from .bag import describe_topics, open_bag, topics_of
 from .images import compressed_color, depth_array, raw_color_to_png
 from .tf_tree import FixedTree, strip_frame, transform_matrix
+from .reorder import DEFAULT_WINDOW_NS, StampOrder
 from .topic_map import TopicMap
 
 IMAGE = "sensor_msgs/msg/Image"
@@ -182,13 +183,13 @@ def _plan(reader, bag: Path, topics: TopicMap, gt_offset: str) -> _Plan:
 class _Calibrations:
     """Calibration messages written just before the images that use them, only when they change."""
 
-    def __init__(self, mcap: McapWriter) -> None:
-        self.mcap = mcap
+    def __init__(self, order: StampOrder) -> None:
+        self.order = order
         self.last: dict[str, CameraIntrinsics] = {}
 
-    def write(self, topic: str, frame_id: str, t: int, intr: CameraIntrinsics) -> None:
+    def write(self, topic: str, frame_id: str, t: int, t_bag: int, intr: CameraIntrinsics) -> None:
         if self.last.get(topic) != intr:
-            self.mcap.write(topic, calibration(t, frame_id, intr), t)
+            self.order.push(topic, calibration(t, frame_id, intr), t, t_bag)
             self.last[topic] = intr
 
 
@@ -240,7 +241,8 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
         header_fallback = 0
         compressed_size: tuple[int, int] | None = None
         with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta) as mcap:
-            calibs = _Calibrations(mcap)
+            order = StampOrder(mcap.write)
+            calibs = _Calibrations(order)
             color_info, depth_info = plan.color_info, plan.depth_info
             gt_key = (strip_frame(topics.gt_parent), strip_frame(topics.gt_child))
             for conn, t_bag, raw in progress(reader.messages(connections=conns), total=total, desc="rosbag"):
@@ -254,8 +256,9 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
                             continue
                         t = stamp_of(tf.header) or t_bag
                         T_world_camera = transform_matrix(tf.transform) @ plan.gt_offset
-                        mcap.write(T.GT_POSE, pose_in_frame(t, T.WORLD_FRAME, T_world_camera), t)
-                        mcap.write(T.GT_TF, frame_transforms(t, T.WORLD_FRAME, T.GT_CAMERA_FRAME, T_world_camera), t)
+                        order.push(T.GT_POSE, pose_in_frame(t, T.WORLD_FRAME, T_world_camera), t, t_bag)
+                        order.push(T.GT_TF, frame_transforms(t, T.WORLD_FRAME, T.GT_CAMERA_FRAME, T_world_camera), t,
+                                   t_bag)
                     continue
                 t = stamp_of(msg.header)
                 if t == 0:
@@ -279,19 +282,20 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
                                 raise InputError(f"{where}: image size changes mid-bag ({size} after "
                                                  f"{compressed_size})")
                             compressed_size = size
-                    calibs.write(T.COLOR_CALIBRATION, T.CAMERA_FRAME, t, _sized(color_info, *size))
-                    mcap.write(T.COLOR_IMAGE, compressed_image(t, T.CAMERA_FRAME, data, fmt), t)
+                    calibs.write(T.COLOR_CALIBRATION, T.CAMERA_FRAME, t, t_bag, _sized(color_info, *size))
+                    order.push(T.COLOR_IMAGE, compressed_image(t, T.CAMERA_FRAME, data, fmt), t, t_bag)
                     color_stamps.append(t)
                 elif role == "depth":
                     depth, encoding = depth_array(msg, where)
                     intr = _sized(depth_info or color_info, depth.shape[1], depth.shape[0])
-                    calibs.write(T.DEPTH_CALIBRATION, T.DEPTH_CAMERA_FRAME, t, intr)
+                    calibs.write(T.DEPTH_CALIBRATION, T.DEPTH_CAMERA_FRAME, t, t_bag, intr)
                     build = depth_image_metres if encoding == DEPTH_METRES else depth_image_millimetres
-                    mcap.write(T.DEPTH_IMAGE, build(t, T.DEPTH_CAMERA_FRAME, depth), t)
+                    order.push(T.DEPTH_IMAGE, build(t, T.DEPTH_CAMERA_FRAME, depth), t, t_bag)
                     depth_stamps.append(t)
                     depth_encodings.add(encoding)
                 elif role == "imu":
-                    mcap.write(T.IMU, imu_message(_imu_sample(msg, t)), t)
+                    order.push(T.IMU, imu_message(_imu_sample(msg, t)), t, t_bag)
+            order.flush()
             if not color_stamps:
                 raise InputError(f"{bag}: no colour image could be converted from {roles['color']}")
             if len(depth_encodings) > 1:
@@ -301,6 +305,9 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
                 mcap.metadata.update({M.DEPTH_UNITS: M.DEPTH_UNITS_METRES if first == DEPTH_METRES
                                       else M.DEPTH_UNITS_MILLIMETRES,
                                       M.DEPTH_ENCODING: first, M.DEPTH_INVALID: "0 or NaN"})
+            if order.late:
+                notes.append(f"{order.late} messages lag their bag time by over "
+                             f"{DEFAULT_WINDOW_NS / 1e9:g} s: written out of stamp order")
             if header_fallback:
                 notes.append(f"{header_fallback} messages had a zero header.stamp: their bag time was used")
             if plan.gt_offset is not None:
