@@ -14,9 +14,9 @@ from pathlib import Path
 HELP = "record a camera / stream / RealSense / video file to a crash-safe MCAP session"
 
 
-def add_source_arguments(parser: argparse.ArgumentParser) -> None:
+def add_source_arguments(parser: argparse.ArgumentParser, source_required: bool = True) -> None:
     """Options shared by `record` and `live`."""
-    parser.add_argument("source", metavar="SOURCE",
+    parser.add_argument("source", metavar="SOURCE", nargs=None if source_required else "?",
                         help="camera index (0), device path (/dev/video0), stream URL (rtsp://...), video file, "
                              "'realsense[:SERIAL]' (needs pyrealsense2), or 'synthetic[:WxH]'")
     parser.add_argument("--calibration", metavar="FILE", type=Path,
