@@ -241,7 +241,14 @@ def load_config(path: str | os.PathLike | None = None, *, sets: Iterable[str] = 
     for key, value in (overrides or {}).items():
         if value is not None:
             set_value(config, key, value)
+    sets = list(sets)
     for item in sets:
         set_value(config, *parse_set(item))
-    validate(config)
+    try:
+        validate(config)
+    except ConfigError as exc:
+        if path is None:
+            raise
+        flags = sets or any(v is not None for v in (overrides or {}).values())
+        raise ConfigError(f"{path}{' (with flag overrides)' if flags else ''}: {exc}") from None
     return config

@@ -1,0 +1,108 @@
+"""diff: identical outputs pass, planted changes are caught with times, tolerances and alignment apply."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from replay_testkit import PLANTED_OFFSET, ScriptedPipeline, make_input, replay_to
+from scenevggt.cli import main
+from scenevggt.diff import Tolerances, diff_files
+
+
+class ChangedObjects(ScriptedPipeline):
+    """Block 1: the person stays RECENT instead of RETAINED (a planted semantic change)."""
+
+    def _emit(self):
+        result = super()._emit()
+        if result.block_index == 1:
+            for o in result.objects:
+                if o.object_id == 2:
+                    o.state = "RECENT"
+        return result
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    d = tmp_path_factory.mktemp("diff")
+    rec = make_input(d / "in.mcap", frames=12)
+    paths = {}
+    for name, pipeline in [("a", ScriptedPipeline(4)), ("same", ScriptedPipeline(4)),
+                           ("shifted", ScriptedPipeline(4, offset=PLANTED_OFFSET + np.array([0.05, 0, 0]))),
+                           ("objects", ChangedObjects(4))]:
+        paths[name] = d / f"{name}.mcap"
+        replay_to(rec, paths[name], pipeline=pipeline)
+    paths["blocks3"] = d / "blocks3.mcap"
+    replay_to(rec, paths["blocks3"], block_size=3, pipeline=ScriptedPipeline(3))
+    return paths
+
+
+def _section(report, prefix):
+    return next(s for s in report.sections if s.name.startswith(prefix))
+
+
+def test_identical_outputs_pass(runs, capsys):
+    report = diff_files(runs["a"], runs["same"], chamfer=True)
+    assert report.ok and all(s.ok for s in report.sections)
+    assert "/scenevggt/diagnostics" in report.ignored_channels
+    assert _section(report, "poses /scenevggt/pose/raw").details["max_trans_m"] == 0.0
+    assert _section(report, "map points").details["chamfer_m"] == 0.0
+    assert report.metadata_differences == []
+    assert main(["diff", str(runs["a"]), str(runs["same"])]) == 0
+    assert "RESULT: within tolerance" in capsys.readouterr().out
+
+
+def test_planted_pose_change_is_caught_and_measured(runs, capsys):
+    report = diff_files(runs["a"], runs["shifted"])
+    assert not report.ok
+    poses = _section(report, "poses /scenevggt/pose/raw")
+    assert not poses.ok and poses.details["max_trans_m"] == pytest.approx(0.05, abs=1e-9)
+    assert poses.details["rms_trans_m"] == pytest.approx(0.05, abs=1e-9)
+    assert poses.details["max_rot_deg"] == pytest.approx(0.0, abs=1e-6)
+    assert _section(report, "object states").ok  # objects did not change
+    assert main(["diff", str(runs["a"]), str(runs["shifted"])]) == 1
+    assert "RESULT: DIFFERENT" in capsys.readouterr().out
+    # within a loose enough tolerance, or after aligning B onto A, the poses agree
+    loose = diff_files(runs["a"], runs["shifted"], Tolerances(trans_m=0.06, points=1.0, instance_pixels=1.0,
+                                                               chamfer_m=1.0))
+    assert _section(loose, "poses /scenevggt/pose/raw").ok
+    aligned = diff_files(runs["a"], runs["shifted"], align="se3")
+    assert _section(aligned, "poses /scenevggt/pose/raw").details["max_trans_m"] < 1e-9
+    assert main(["diff", str(runs["a"]), str(runs["shifted"]), "--tol-trans", "0.06"]) == 0
+    # the map moved with the poses: the Chamfer check catches it
+    assert main(["diff", str(runs["a"]), str(runs["shifted"]), "--tol-trans", "0.06", "--chamfer"]) == 1
+
+
+def test_planted_object_change_is_reported_with_its_time(runs, tmp_path):
+    report = diff_files(runs["a"], runs["objects"])
+    states = _section(report, "object states")
+    assert not states.ok
+    diffs = states.details["differences"]
+    assert [(d["object_id"], d["kind"], d["detail"]) for d in diffs] == [(2, "state", "RETAINED -> RECENT")]
+    from replay_testkit import PERIOD_NS, T0_NS
+
+    assert diffs[0]["time_ns"] == T0_NS + 7 * PERIOD_NS  # block 1's last frame
+    assert _section(report, "poses /scenevggt/pose/raw").ok
+    out = tmp_path / "r.json"
+    assert main(["diff", str(runs["a"]), str(runs["objects"]), "--json", str(out)]) == 1
+    data = json.loads(out.read_text())
+    assert data["ok"] is False and any(s["name"] == "object states" and not s["ok"] for s in data["sections"])
+    assert main(["diff", str(runs["a"]), str(runs["objects"]), "--tol-object-changes", "1"]) == 0
+
+
+def test_block_size_change_shows_in_metadata_and_counts(runs):
+    report = diff_files(runs["a"], runs["blocks3"])
+    keys = {k for k, _, _ in report.metadata_differences}
+    assert "config.geometry.block_size" in keys
+    cloud = _section(report, "map points")
+    assert cloud.details["blocks_a"] == 3 and cloud.details["blocks_b"] == 4
+    assert _section(report, "poses /scenevggt/pose/raw").ok  # same poses, other block boundaries
+
+
+def test_diff_of_non_mcap_is_a_user_error(tmp_path, runs, capsys):
+    bad = tmp_path / "x.mcap"
+    bad.write_text("nope")
+    assert main(["diff", str(runs["a"]), str(bad)]) == 2
+    assert "not an MCAP" in capsys.readouterr().err
