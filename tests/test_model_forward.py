@@ -89,11 +89,14 @@ def test_chunked_dense_heads_match_unchunked(model, inputs, outputs):
 
 
 def test_bf16_autocast_close_to_fp32(model, inputs, outputs):
-    low = infer(model, inputs[0], None, precision="bf16")
-    ref_depth, low_depth = outputs["depth"].log(), low["depth"].log()
-    assert (low_depth - ref_depth).abs().max() < 0.05 * ref_depth.abs().max() + 0.05
-    torch.testing.assert_close(low["pose_enc"], outputs["pose_enc"], rtol=0.05, atol=0.05)
-    torch.testing.assert_close(low["world_points"], outputs["world_points"], rtol=0.05, atol=0.05)
+    low = infer(model, *inputs, precision="bf16")
+    assert low["depth"].dtype == torch.float32  # dense heads compute in fp32 regardless
+    torch.testing.assert_close(low["pose_enc"], outputs["pose_enc"], rtol=0.02, atol=0.02)
+    torch.testing.assert_close(low["depth"], outputs["depth"], rtol=0.01, atol=0.01)
+    torch.testing.assert_close(low["world_points"], outputs["world_points"], rtol=0.02, atol=0.01)
+    torch.testing.assert_close(low["track"], outputs["track"], rtol=0.0, atol=0.5)  # pixels
+    torch.testing.assert_close(low["vis"].float(), outputs["vis"], rtol=0.0, atol=0.02)  # autocast dtype, as upstream
+    assert not torch.equal(low["pose_enc"], outputs["pose_enc"])  # bf16 really was used
 
 
 def test_bf16_weights_close_to_fp32(model, inputs, outputs):
