@@ -1,13 +1,108 @@
-"""Geometry-stage settings (blocks, keyframes, backend, scale, alignment, smoothing, map)."""
+"""Geometry-stage settings (blocks, keyframes, backend, scale, alignment, smoothing, map).
+
+Defaults follow the paper; where the authors' released code differs, that choice is an option (named
+in the comment). Validated once in `validate()` so every module can trust the values.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from scenevggt.errors import ConfigError
+
+KEYFRAME_STRATEGIES = ("orb", "orb_uniform", "previous_block")
+ALIGNMENTS = ("reference", "robust")
+ANCHOR_POSES = ("smoothed", "raw")
+SCALE_SOURCES = ("auto", "sensor", "keyframes", "none")
+CCMA_MODES = ("fill_boundary", "padding", "none")
+CCMA_KERNELS = ("hanning", "pascal", "uniform")
+ROTATION_SMOOTHING = ("chordal", "none")
+RGBD_METHODS = ("hybrid", "point_to_plane", "intensity")
+
 
 @dataclass
 class GeometryConfig:
     block_size: int = 10  # n: frames per block
-    keyframes: int = 1  # k: keyframes carried from one block to the next
+    keyframes: int = 1  # k: keyframes carried from one block to the next (paper: 0 < k < n)
     backend: str = "rgbd"  # "rgbd" (CPU, sensor depth) or "vggt"
     weights: str | None = None  # vggt: local .safetensors/.pt or a hub id
+
+    # Keyframes: "orb" = the k frames with the most ORB features (paper); "orb_uniform" = the best frame
+    # of each of k equal segments; "previous_block" = all n frames of the previous block (authors' code, k = n).
+    keyframe_strategy: str = "orb"
+    orb_features: int = 5000  # ORB detector cap (cv2.ORB_create nfeatures); high so counts rarely saturate
+
+    # Metric scale. "auto": sensor depth when every list frame has it, else keyframe depths (monocular);
+    # a metric backend (rgbd) needs no scale. "sensor" / "keyframes" force one; "none" keeps the backend's.
+    scale_source: str = "auto"
+    depth_near: float = 0.1  # metres; sensor depth outside [near, far] is not used for scale
+    depth_far: float = 10.0  # authors' CLI default (their class default is 5.0)
+    conf_threshold: float = 1.1  # backend depth confidence must exceed this (VGGT's floor is 1.0)
+    conf_drop_fraction: float = 0.1  # then drop this lowest fraction of the remaining pixels
+
+    # Alignment: "reference" = the paper's Delta through the rolling reference (first keyframe);
+    # "robust" = all shared keyframes (chordal rotation mean, median translation; authors' code).
+    alignment: str = "reference"
+    anchor_pose: str = "smoothed"  # which pose of a keyframe anchors the next list (paper: smoothed)
+
+    # CCMA trajectory smoothing, per block (paper: CCMA defaults, Hann kernel).
+    smoothing: bool = True
+    ccma_w_ma: int = 5
+    ccma_w_cc: int = 3
+    ccma_kernel: str = "hanning"
+    ccma_mode: str = "fill_boundary"  # works for blocks shorter than 2 (w_ma + w_cc + 1) + 1
+    rotation_smoothing: str = "chordal"  # Hann-weighted chordal mean of rotations, or keep them raw
+
+    # Map: confidence-filtered unprojection with raw poses into a voxel grid (memory ~ scene extent).
+    voxel_size: float = 0.03  # metres
+    map_stride: int = 4  # unproject every stride-th pixel in x and y
+    map_max_depth: float = 6.0  # metres; farther points are too noisy for the map
+
+    # rgbd backend (CPU): Open3D RGB-D odometry within the list, at a working width.
+    rgbd_width: int = 320  # odometry resolution (height keeps the aspect); 0 = the colour resolution
+    rgbd_method: str = "hybrid"
+    rgbd_iterations: tuple[int, ...] = (20, 10, 5)  # per pyramid level, fine to coarse
+    rgbd_keyframe_interval: int = 10  # frames registered against one anchor before it is renewed
+    rgbd_min_fitness: float = 0.3  # below this inlier fraction the anchor is renewed and the frame re-registered
+    rgbd_depth_max: float = 6.0  # metres used by odometry
+
+    # vggt backend
+    vggt_resolution: int = 518  # model input width
+
+    def __post_init__(self) -> None:
+        self.rgbd_iterations = tuple(int(i) for i in self.rgbd_iterations)
+        self.validate()
+
+    def validate(self) -> None:
+        problems = []
+        if self.block_size < 1:
+            problems.append(f"block_size must be >= 1 (got {self.block_size})")
+        if self.keyframe_strategy not in KEYFRAME_STRATEGIES:
+            problems.append(f"keyframe_strategy {self.keyframe_strategy!r} is not one of {KEYFRAME_STRATEGIES}")
+        elif self.keyframe_strategy != "previous_block" and not 1 <= self.keyframes <= self.block_size:
+            problems.append(f"keyframes must be in [1, block_size={self.block_size}] (got {self.keyframes})")
+        for name, allowed in (("backend", ("rgbd", "vggt")), ("scale_source", SCALE_SOURCES),
+                              ("alignment", ALIGNMENTS), ("anchor_pose", ANCHOR_POSES), ("ccma_mode", CCMA_MODES),
+                              ("ccma_kernel", CCMA_KERNELS), ("rotation_smoothing", ROTATION_SMOOTHING),
+                              ("rgbd_method", RGBD_METHODS)):
+            if getattr(self, name) not in allowed:
+                problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
+        if not 0 <= self.depth_near < self.depth_far:
+            problems.append(f"need 0 <= depth_near < depth_far (got {self.depth_near}, {self.depth_far})")
+        if not 0 <= self.conf_drop_fraction < 1:
+            problems.append(f"conf_drop_fraction must be in [0, 1) (got {self.conf_drop_fraction})")
+        if self.ccma_w_ma < 0 or self.ccma_w_cc < 0:
+            problems.append("ccma widths must be >= 0")
+        if self.voxel_size <= 0 or self.map_stride < 1:
+            problems.append("voxel_size must be > 0 and map_stride >= 1")
+        if self.rgbd_width < 0 or not self.rgbd_iterations or min(self.rgbd_iterations) < 1:
+            problems.append("rgbd_width must be >= 0 and rgbd_iterations positive")
+        if self.rgbd_keyframe_interval < 1:
+            problems.append("rgbd_keyframe_interval must be >= 1")
+        if problems:
+            raise ConfigError("invalid GeometryConfig: " + "; ".join(problems))
+
+    @property
+    def keyframes_per_block(self) -> int:
+        """How many frames of a block are carried into the next list."""
+        return self.block_size if self.keyframe_strategy == "previous_block" else self.keyframes

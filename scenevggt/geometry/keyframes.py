@@ -1,0 +1,43 @@
+"""Keyframe choice: the frames with the most ORB features, since blur kills features (paper, Global alignment)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from data_schemas.records import Frame
+
+
+def orb_feature_count(rgb: np.ndarray, max_features: int = 5000) -> int:
+    """Number of ORB keypoints OpenCV finds in the image: a cheap sharpness / texture score."""
+    import cv2
+
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    return len(cv2.ORB_create(nfeatures=max_features).detect(grey, None))
+
+
+def select_keyframes(counts: list[int] | np.ndarray, k: int, strategy: str = "orb") -> list[int]:
+    """Indices (ascending) of the block frames to keep as keyframes.
+
+    "orb": the k highest counts (ties -> earlier frame); "orb_uniform": the best of each of k equal
+    segments; "previous_block": every frame (the authors' k = n).
+    """
+    counts = np.asarray(counts, dtype=np.int64)
+    n = len(counts)
+    if n == 0:
+        return []
+    if strategy == "previous_block":
+        return list(range(n))
+    k = min(k, n)
+    if strategy == "orb":
+        order = np.lexsort((np.arange(n), -counts))  # by count descending, then index ascending
+        return sorted(int(i) for i in order[:k])
+    if strategy == "orb_uniform":
+        bounds = np.linspace(0, n, k + 1).round().astype(int)
+        return [int(lo + np.argmax(counts[lo:hi])) for lo, hi in zip(bounds[:-1], bounds[1:]) if hi > lo]
+    raise ValueError(f"unknown keyframe strategy {strategy!r}")
+
+
+def block_keyframes(frames: list[Frame], k: int, strategy: str, max_features: int = 5000) -> list[int]:
+    if strategy == "previous_block":
+        return list(range(len(frames)))
+    return select_keyframes([orb_feature_count(f.rgb, max_features) for f in frames], k, strategy)

@@ -1,0 +1,70 @@
+"""Open3D RGB-D odometry between two frames, on the CPU, at a reduced working resolution.
+
+Registering every frame of a list against a slowly renewed anchor (not frame to frame) keeps the
+drift to one hop per anchor; the caller gives a good initial guess so large gaps still converge.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from data_schemas.records import CameraIntrinsics
+
+
+@dataclass
+class OdometryImage:
+    """An RGB-D image prepared for Open3D at the working resolution."""
+
+    rgbd: object  # open3d.t.geometry.RGBDImage
+    intrinsics: CameraIntrinsics
+
+
+@dataclass
+class OdometryOutcome:
+    T_source_target: np.ndarray  # pose of the target camera in the source camera (4x4)
+    fitness: float
+    ok: bool
+
+
+def prepare(rgb: np.ndarray, depth: np.ndarray, intrinsics: CameraIntrinsics, width: int) -> OdometryImage:
+    """Downsample colour (area) and depth (nearest) to `width` (0 = keep) and wrap them for Open3D."""
+    import cv2
+    import open3d as o3d
+
+    if width and width != intrinsics.width:
+        height = int(round(intrinsics.height * width / intrinsics.width))
+        K = intrinsics.scaled(width, height)
+        rgb = cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
+        depth = cv2.resize(depth, (width, height), interpolation=cv2.INTER_NEAREST)
+    else:
+        K = intrinsics
+    colour = np.ascontiguousarray(rgb, dtype=np.float32) / np.float32(255.0)
+    z = np.ascontiguousarray(np.nan_to_num(depth, nan=0.0), dtype=np.float32)
+    image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3d.core.Tensor(colour)),
+                                     o3d.t.geometry.Image(o3d.core.Tensor(z)))
+    return OdometryImage(image, K)
+
+
+def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
+             method: str = "hybrid", iterations: tuple[int, ...] = (20, 10, 5), depth_max: float = 6.0,
+             min_fitness: float = 0.3) -> OdometryOutcome:
+    """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess."""
+    import open3d as o3d
+    from open3d.t.pipelines import odometry
+
+    methods = {"hybrid": odometry.Method.Hybrid, "point_to_plane": odometry.Method.PointToPlane,
+               "intensity": odometry.Method.Intensity}
+    criteria = [odometry.OdometryConvergenceCriteria(int(i)) for i in iterations]
+    # Open3D's transformation maps source-camera points into the target camera: the inverse pose.
+    init = o3d.core.Tensor(np.linalg.inv(init_T_source_target), o3d.core.float64)
+    K = o3d.core.Tensor(source.intrinsics.K, o3d.core.float64)
+    try:
+        result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, init, 1.0, float(depth_max),
+                                                    criteria, methods[method], odometry.OdometryLossParams())
+    except RuntimeError:  # singular system: too little structure or overlap
+        return OdometryOutcome(np.array(init_T_source_target, dtype=np.float64), 0.0, False)
+    T = np.linalg.inv(result.transformation.numpy().astype(np.float64))
+    fitness = float(result.fitness)
+    return OdometryOutcome(T, fitness, bool(np.isfinite(T).all() and fitness >= min_fitness))

@@ -1,0 +1,147 @@
+"""The SceneVGGT pipeline: frames in, one BlockResult per block of n frames out (no I/O).
+
+geometry (list = previous keyframes + block; metric, aligned, CCMA-smoothed) -> map (raw poses,
+confidence-filtered, voxel-bounded) -> semantics (when a segmenter is configured) -> ego pose.
+What outlives a block: the keyframe memory, the voxel map, the semantic stage's object memory.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import time
+
+import numpy as np
+
+from data_schemas.records import Frame
+from scenevggt.config import PipelineConfig
+from scenevggt.errors import PipelineError
+
+from .block import BlockGeometry
+from .results import BlockResult, FramePose
+
+
+def set_thread_counts(threads: int) -> None:
+    """Pin every library's thread pool to config.threads (OpenCV, torch if loaded, OpenMP for Open3D)."""
+    threads = max(1, int(threads))
+    os.environ.setdefault("OMP_NUM_THREADS", str(threads))  # Open3D reads it when first imported
+    import cv2
+
+    cv2.setNumThreads(threads)
+    import sys
+
+    if "torch" in sys.modules:
+        sys.modules["torch"].set_num_threads(threads)
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+class SceneVGGTPipeline:
+    def __init__(self, config: PipelineConfig, backend=None, model=None, semantic_stage=None) -> None:
+        set_thread_counts(config.threads)
+        if config.geometry.backend == "vggt" or model is not None:
+            import torch
+
+            torch.set_num_threads(max(1, int(config.threads)))
+        from scenevggt.geometry.backends import build_backend
+        from scenevggt.geometry.stream import GeometryStream
+        from scenevggt.geometry.voxel_map import VoxelMap
+
+        self.config = config
+        self.backend = backend if backend is not None else build_backend(config, model=model)
+        self.geometry = GeometryStream(config.geometry, self.backend)
+        self.map = VoxelMap(config.geometry.voxel_size)
+        self.semantics = semantic_stage
+        if self.semantics is None and config.semantics.segmenter != "none":
+            from scenevggt.semantics.stage import SemanticStage
+
+            self.semantics = SemanticStage(config.semantics, seed=config.seed)
+        self._block: list[Frame] = []
+        self._block_index = 0
+        self._last_timestamp: int | None = None
+
+    # ------------------------------------------------------------------ Pipeline protocol
+    def push(self, frame: Frame) -> BlockResult | None:
+        if self._last_timestamp is not None and frame.timestamp_ns <= self._last_timestamp:
+            raise PipelineError(f"frame {frame.index} has timestamp {frame.timestamp_ns} ns, not after the previous "
+                                f"frame's {self._last_timestamp} ns: frames must arrive in time order")
+        self._last_timestamp = frame.timestamp_ns
+        self._block.append(frame)
+        if len(self._block) >= self.config.geometry.block_size:
+            return self._process_block()
+        return None
+
+    def finish(self) -> BlockResult | None:
+        """The trailing partial block is processed too (the authors' code drops it)."""
+        return self._process_block() if self._block else None
+
+    # ------------------------------------------------------------------ one block
+    def _process_block(self) -> BlockResult:
+        cfg = self.config.geometry
+        block, self._block = self._block, []
+        t_start = time.perf_counter()
+        stage = self.geometry.process(self._block_index, block)
+        geometry: BlockGeometry = stage.geometry
+        t_geometry = time.perf_counter()
+
+        k = geometry.num_keyframes
+        new_points, new_colors = self._update_map(geometry, stage.masks)
+        t_map = time.perf_counter()
+
+        instance_ids: list[np.ndarray | None] = [None] * len(block)
+        objects, events, seats, semantic_diag = [], [], [], {}
+        if self.semantics is not None:
+            result = self.semantics.process(geometry)
+            instance_ids = list(result.instance_ids)
+            objects, events, seats = result.objects, result.events, result.seats
+            semantic_diag = dict(getattr(result, "diagnostics", {}) or {})
+        t_semantics = time.perf_counter()
+
+        poses = [FramePose(frame_index=f.index, timestamp_ns=f.timestamp_ns,
+                           T_world_camera_raw=geometry.T_world_camera_raw[k + i].copy(),
+                           T_world_camera_smoothed=geometry.T_world_camera_smoothed[k + i].copy(),
+                           instance_ids=instance_ids[i] if i < len(instance_ids) else None)
+                 for i, f in enumerate(block)]
+        diagnostics = {f"geometry.{name}": float(v) for name, v in stage.timings.items()}
+        diagnostics.update({
+            "geometry.total_s": t_geometry - t_start,
+            "map.update_s": t_map - t_geometry,
+            "semantics.stage_s": t_semantics - t_map,
+            "block.total_s": t_semantics - t_start,
+            "block.frames": float(len(block)),
+            "block.list_frames": float(len(geometry.frames)),
+            "geometry.scale": float(stage.scale),
+            "geometry.scale_from_sensor": 1.0 if stage.scale_source == "sensor" else 0.0,
+            "geometry.scale_from_keyframes": 1.0 if stage.scale_source == "keyframes" else 0.0,
+            "map.voxels": float(len(self.map)),
+            "map.new_points": float(len(new_points)),
+            "memory.peak_rss_mb": _peak_rss_mb(),
+        })
+        failures = getattr(self.backend, "failures", None)
+        if failures is not None:
+            diagnostics["geometry.odometry_failures"] = float(failures)
+        diagnostics.update({k_: float(v) for k_, v in semantic_diag.items()})
+        result = BlockResult(block_index=self._block_index, timestamp_ns=block[-1].timestamp_ns, frames=poses,
+                             map_points=new_points, map_colors=new_colors,
+                             ego_T_world_camera=geometry.T_world_camera_raw[-1].copy(),
+                             objects=objects, events=events, seats=seats, diagnostics=diagnostics)
+        self._block_index += 1
+        return result
+
+    def _update_map(self, geometry: BlockGeometry, masks: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Unproject the block's frames (keyframes were added with their own block) with raw poses."""
+        from scenevggt.geometry.unproject import unproject
+
+        cfg = self.config.geometry
+        k = geometry.num_keyframes
+        pts, cols = [], []
+        for j in range(k, len(geometry.frames)):
+            p, c = unproject(geometry.depth[j], geometry.frames[j].rgb, geometry.intrinsics[j],
+                             geometry.T_world_camera_raw[j], masks[j], cfg.map_stride, cfg.map_max_depth)
+            pts.append(p)
+            cols.append(c)
+        if not pts:
+            return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8)
+        return self.map.insert(np.concatenate(pts), np.concatenate(cols))
