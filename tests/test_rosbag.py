@@ -19,7 +19,7 @@ from data_schemas import topics as T
 from data_schemas.json_messages import decode_imu
 from data_schemas.messages import decode_calibration, decode_depth, decode_frame_transforms, decode_pose, stamp_ns
 from data_schemas.records import CameraIntrinsics
-from data_schemas.transforms import matrix_to_quat, pose_matrix
+from data_schemas.transforms import matrix_to_quat
 from scenevggt.cli import main as cli_main
 from scenevggt.errors import InputError
 

@@ -108,7 +108,8 @@ def convert_stray(source: str | Path, output: str | Path, *, force: bool = False
             M.CAMERA_MODEL: "stray odometry.csv per-frame fx fy cx cy" if odo.rows[0].intrinsics else
             "stray camera_matrix.csv", M.DISTORTION_MODEL: "plumb_bob",
             M.TIME_SOURCE: M.TIME_SOURCE_RECORDED if odo.has_timestamps else M.TIME_SOURCE_SYNTHESISED,
-            M.TIME_SYNTHESIS: None if odo.has_timestamps else f"frame_index / {video.fps:g} Hz (rgb.mp4 frame rate) from 0",
+            M.TIME_SYNTHESIS: None if odo.has_timestamps else
+            f"frame_index / {video.fps:g} Hz (rgb.mp4 frame rate) from 0",
             M.HAS_GROUNDTRUTH: True, M.HAS_IMU: imu is not None and bool(imu.samples),
         })
         with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta) as mcap:
@@ -191,7 +192,8 @@ def _write_frames(src: Path, odo: Odometry, K: np.ndarray, kind: str, convention
             confidence = D.read_confidence(src / "confidence", row.frame)
             if confidence is not None and confidence.shape != depth.shape:
                 raise InputError(f"{src / 'confidence' / (row.frame + '.png')}: {confidence.shape[1]}x"
-                                 f"{confidence.shape[0]} does not match its depth map {depth.shape[1]}x{depth.shape[0]}")
+                                 f"{confidence.shape[0]} does not match its depth map "
+                                 f"{depth.shape[1]}x{depth.shape[0]}")
         writer.calibrations(t, color_intr, depth_intr)
         writer.color(t, jpeg.tobytes(), "jpeg")
         if depth is not None:
