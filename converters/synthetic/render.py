@@ -39,10 +39,14 @@ class RenderResult:
 
 @dataclass
 class _CastScene:
-    """An Open3D scene for one arrangement, with per-triangle lookup tables (last row = a miss)."""
+    """An Open3D scene of the objects of one arrangement, with per-triangle lookup tables (object triangles,
+    then the room's six faces, then a row for a ray that leaves the room, which cannot happen inside it)."""
 
     scene: o3d.t.geometry.RaycastingScene
     first_triangle: np.ndarray  # geometry id -> index of its first triangle in the tables
+    room_first: int  # table row of the room's first face
+    room_lo: np.ndarray
+    room_hi: np.ndarray
     instance: np.ndarray  # uint16
     shade: np.ndarray  # float32 Lambert factor
     u_index: np.ndarray  # int64: which world axis is the texture's u (0..2)
@@ -51,6 +55,7 @@ class _CastScene:
     v_origin: np.ndarray
     u_shift: np.ndarray  # float32 texels
     material: np.ndarray  # int64
+    atlas_row: np.ndarray  # float32: first texel row of the material's tile in the atlas (+1 border)
     scale: np.ndarray  # float32 texels per metre
 
 
@@ -59,8 +64,7 @@ def build_cast_scene(world: World, placements: dict[int, tuple[float, float, flo
     scene = o3d.t.geometry.RaycastingScene()
     first, normals, instance, material, origin = [], [], [], [], []
     count = 0
-    placed = [(world.structure, (0.0, 0.0, 0.0))] + [(world.objects[i], placements[i]) for i in sorted(placements)]
-    for obj, anchor in placed:
+    for obj, anchor in [(world.objects[i], placements[i]) for i in sorted(placements)]:
         for part in obj.parts:
             v = (part.vertices + np.asarray(anchor, dtype=np.float32)).astype(np.float32)
             gid = scene.add_triangles(o3d.core.Tensor(v), o3d.core.Tensor(part.triangles.astype(np.uint32)))
@@ -74,18 +78,32 @@ def build_cast_scene(world: World, placements: dict[int, tuple[float, float, flo
             instance.append(np.full(m, obj.object_id))
             material.append(np.full(m, part.material))
             origin.append(np.tile(np.asarray(anchor, dtype=np.float32), (m, 1)))
-    n = np.concatenate(normals + [np.zeros((1, 3))])
+    room_first = count  # then the room's 6 faces (inward normals), then one row for a miss
+    n = np.concatenate(normals + [np.repeat(np.eye(3), 2, axis=0) * np.tile([1.0, -1.0], 3)[:, None], np.zeros((1, 3))])
     axis = np.argmax(np.abs(n), axis=1)
-    o = np.concatenate(origin + [np.zeros((1, 3), dtype=np.float32)])
-    mat = np.concatenate(material + [np.zeros(1, dtype=np.int64)]).astype(np.int64)
+    o = np.concatenate(origin + [np.zeros((7, 3), dtype=np.float32)])
+    mat = np.concatenate(material + [np.array(world.room.face_materials + (0,))]).astype(np.int64)
+    instance.append(np.zeros(7))
     ui, vi = _AXIS_U[axis], _AXIS_V[axis]
     rows = np.arange(len(axis))
     return _CastScene(
-        scene, np.array(first + [count], dtype=np.int64),
-        np.concatenate(instance + [np.zeros(1)]).astype(np.uint16),
+        scene, np.array(first + [count], dtype=np.int64), room_first, np.array(world.room.lo, dtype=np.float32),
+        np.array(world.room.hi, dtype=np.float32), np.concatenate(instance).astype(np.uint16),
         (AMBIENT + DIFFUSE * np.clip(n @ LIGHT_DIR, 0.0, None)).astype(np.float32),
         ui, vi, o[rows, ui].astype(np.float32), o[rows, vi].astype(np.float32),
-        _AXIS_SHIFT[axis].astype(np.float32), mat, (1.0 / atlas.texel_m[mat]).astype(np.float32))
+        _AXIS_SHIFT[axis].astype(np.float32), mat, (mat * (TILE + 2) + 1).astype(np.float32),
+        (1.0 / atlas.texel_m[mat]).astype(np.float32))
+
+
+def _room_hits(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exit parameter and face (2 * axis + 1 for the high side) of rays from one origin inside an axis-aligned box."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        per_axis = [np.where(d > 0, hi[j] - origin[j], lo[j] - origin[j]) / d for j, d in enumerate(dirs)]
+    t01 = np.minimum(per_axis[0], per_axis[1])
+    t = np.minimum(t01, per_axis[2])
+    axis = np.where(per_axis[2] <= t01, 2, np.where(per_axis[1] <= per_axis[0], 1, 0))
+    high = np.take_along_axis(dirs, axis[None], axis=0)[0] > 0
+    return t.astype(np.float32), 2 * axis + high
 
 
 def pixel_rays(intr: CameraIntrinsics) -> np.ndarray:
@@ -110,20 +128,31 @@ class Renderer:
 
     def _cast(self, key, placements, T_world_camera: np.ndarray, intr: CameraIntrinsics):
         if intr not in self._rays:
-            self._rays[intr] = (pixel_rays(intr), np.empty((intr.height * intr.width, 6), dtype=np.float32))
-        cam_dirs, rays = self._rays[intr]
+            d = pixel_rays(intr)
+            self._rays[intr] = (np.ascontiguousarray(d[:, 0]), np.ascontiguousarray(d[:, 1]),
+                                np.empty((len(d), 6), dtype=np.float32), np.empty((3, len(d)), dtype=np.float32))
+        x, y, rays, world_dirs = self._rays[intr]
         cam = self._scene(key, placements)
         R = T_world_camera[:3, :3].astype(np.float32)
-        # d_world = R d_cam with d_cam = (x, y, 1); broadcasting, not BLAS (tiny inner size, thread contention)
-        rays[:, 3:] = cam_dirs[:, 0:1] * R[:, 0] + cam_dirs[:, 1:2] * R[:, 1] + R[:, 2]
+        # d_world = R (x, y, 1): per component, in place (BLAS on a 3-wide product is slow under contention)
+        for j, buf in enumerate(world_dirs):
+            np.multiply(x, R[j, 0], out=buf)
+            buf += y * R[j, 1]
+            buf += R[j, 2]
+            rays[:, 3 + j] = buf
         rays[:, :3] = T_world_camera[:3, 3].astype(np.float32)
         hit = cam.scene.cast_rays(o3d.core.Tensor.from_numpy(rays), nthreads=self.threads)
         t = hit["t_hit"].numpy()
         gid = hit["geometry_ids"].numpy()
         missed = ~np.isfinite(t)
         tri = cam.first_triangle[np.minimum(gid, len(cam.first_triangle) - 1)] + hit["primitive_ids"].numpy()
-        tri[missed] = len(cam.instance) - 1
-        return cam, rays, t, tri, missed
+        if missed.any():  # no object on the ray: it meets the room's inside
+            t_room, face = _room_hits(T_world_camera[:3, 3].astype(np.float32), world_dirs, cam.room_lo, cam.room_hi)
+            t = np.where(missed, t_room, t)
+            tri = np.where(missed, cam.room_first + face, tri)
+            missed = ~(t > 0) | ~np.isfinite(t)
+            tri[missed] = len(cam.instance) - 1
+        return cam, world_dirs, t, tri, missed
 
     def depth(self, key, placements, T_world_camera: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
         _, _, t, _, missed = self._cast(key, placements, T_world_camera, intr)
@@ -132,18 +161,23 @@ class Renderer:
         return depth
 
     def render(self, key, placements, T_world_camera: np.ndarray, intr: CameraIntrinsics) -> RenderResult:
-        cam, rays, t, tri, missed = self._cast(key, placements, T_world_camera, intr)
+        cam, (dx, dy, dz), t, tri, missed = self._cast(key, placements, T_world_camera, intr)
         t = np.where(missed, np.float32(0), t)
-        n = len(t)
-        flat = rays.reshape(-1)
-        rows = np.arange(n, dtype=np.int64) * 6
-        ui, vi = cam.u_index[tri], cam.v_index[tri]
-        u = flat[rows + ui] + t * flat[rows + 3 + ui] - cam.u_origin[tri]
-        v = flat[rows + vi] + t * flat[rows + 3 + vi] - cam.v_origin[tri]
-        scale = cam.scale[tri]
         shape = (intr.height, intr.width)
-        colour = self.atlas.lookup_texels(cam.material[tri].reshape(shape), (u * scale + cam.u_shift[tri]).reshape(shape),
-                                          (v * scale).reshape(shape))
+        # texel coordinates: (origin + t d)[axis] - object origin, times texels per metre, + shift; the
+        # per-triangle constants are folded into small tables first
+        origin = T_world_camera[:3, 3].astype(np.float32)
+        cu = (origin[cam.u_index] - cam.u_origin) * cam.scale + cam.u_shift
+        cv = (origin[cam.v_index] - cam.v_origin) * cam.scale
+        ts = t * cam.scale[tri]
+        u_is_y, v_is_y = cam.u_index[tri] == 1, cam.v_index[tri] == 1
+        u = np.where(u_is_y, dy, dx)
+        u *= ts
+        u += cu[tri]
+        v = np.where(v_is_y, dy, dz)
+        v *= ts
+        v += cv[tri]
+        colour = self.atlas.lookup_rows(cam.atlas_row[tri].reshape(shape), u.reshape(shape), v.reshape(shape))
         shade = cam.shade[tri].reshape(shape + (1,))
         rgb = np.clip(colour * shade + 0.5, 0, 255).astype(np.uint8)
         rgb[missed.reshape(shape)] = 0

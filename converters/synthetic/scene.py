@@ -2,7 +2,7 @@
 
 World frame: metres, z up, floor at z = 0. The room spans x in [-3.0, 4.2], y in [-3.0, 3.0], z in
 [0, 2.8]. Chairs face -x (towards where the camera starts); their backrests are on their +x side.
-Every object is a set of textured primitives (boxes, cylinders, spheres) in the object's own frame,
+The room is an axis-aligned box; every object is a set of textured primitives (boxes, cylinders, spheres) in the object's own frame,
 whose origin is on the floor; a placement is the world position of that origin (objects only
 translate, never rotate, so a placement is a 3-vector). Structure (walls, floor, ceiling) has
 instance id 0. Ids are stable per physical object: the bag that moves keeps its id.
@@ -73,18 +73,15 @@ def sphere(x: float, y: float, z: float, radius: float, material: str) -> Part:
     return _part(mesh, material)
 
 
-def room_structure() -> SceneObject:
-    (x0, y0, z0), (x1, y1, z1) = ROOM_MIN, ROOM_MAX
-    t = 0.1
-    parts = (
-        box(x0 - t, x1 + t, y0 - t, y1 + t, z0 - t, z0, "floor"),
-        box(x0 - t, x1 + t, y0 - t, y1 + t, z1, z1 + t, "ceiling"),
-        box(x0 - t, x0, y0, y1, z0, z1, "wall"),
-        box(x1, x1 + t, y0, y1, z0, z1, "wall"),
-        box(x0, x1, y0 - t, y0, z0, z1, "wall"),
-        box(x0, x1, y1, y1 + t, z0, z1, "wall"),
-    )
-    return SceneObject(0, "", parts)
+@dataclass(frozen=True)
+class Room:
+    """The room's inside as an axis-aligned box (instance id 0), ray-cast analytically: its huge faces would
+    slow every ray in a BVH. Faces are ordered (x lo, x hi, y lo, y hi, z lo = floor, z hi = ceiling)."""
+
+    lo: tuple[float, float, float] = ROOM_MIN
+    hi: tuple[float, float, float] = ROOM_MAX
+    face_materials: tuple[int, ...] = tuple(MATERIAL_INDEX[m] for m in
+                                            ("wall", "wall", "wall", "wall", "floor", "ceiling"))
 
 
 def chair(object_id: int) -> SceneObject:
@@ -146,7 +143,7 @@ def laptop(object_id: int) -> SceneObject:
 class World:
     """Everything that can be in the room; which objects are where at a time is the script's business."""
 
-    structure: SceneObject
+    room: Room
     objects: dict[int, SceneObject]
 
     def classes(self) -> dict[int, str]:
@@ -170,4 +167,4 @@ def build_world() -> World:
     objects[HANDBAG] = handbag(HANDBAG)
     objects[TABLE] = dining_table(TABLE)
     objects[LAPTOP] = laptop(LAPTOP)
-    return World(room_structure(), objects)
+    return World(Room(), objects)

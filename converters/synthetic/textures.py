@@ -94,6 +94,15 @@ class TextureAtlas:
     image: np.ndarray  # (n * (TILE + 2), TILE + 2, 3) uint8, RGB
     texel_m: np.ndarray  # (n,) float32
 
+    def lookup_rows(self, row0: np.ndarray, tu: np.ndarray, tv: np.ndarray) -> np.ndarray:
+        """Like `lookup_texels`, with each pixel's tile given as its first atlas row (float32, border included)."""
+        x = np.remainder(tu, np.float32(TILE), dtype=np.float32)
+        x += np.float32(1)
+        y = np.remainder(tv, np.float32(TILE), dtype=np.float32)
+        y += row0
+        return cv2.remap(self.image, x, y, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+                         ).astype(np.float32)
+
     def lookup_texels(self, material: np.ndarray, tu: np.ndarray, tv: np.ndarray) -> np.ndarray:
         """Bilinear colour (float32 RGB, HxWx3) at texel coordinates (any real values: tiles wrap)."""
         x = np.mod(tu, TILE).astype(np.float32) + np.float32(1)

@@ -1,0 +1,92 @@
+"""How fast `scenevggt synth` renders and writes: end to end, and per stage on a subsample.
+
+Target (issue 3): 600 frames at 640x480 in under 60 s on 2 cores. The table reports wall and CPU time
+(CPU > wall means the threads overlapped) and the 1-minute load average, because on a shared machine
+other processes steal the cores; compare numbers only from the same machine and load.
+
+    python benchmarks/synth_speed.py                      # 600 frames, 640x480, table + JSON
+    python benchmarks/synth_speed.py --frames 120 --json out.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+if str(REPO) not in sys.path:
+    sys.path.insert(0, str(REPO))
+
+import numpy as np  # noqa: E402
+
+from converters.synthetic import SynthConfig, SyntheticScene, generate_synthetic_mcap  # noqa: E402
+from converters.synthetic.write_mcap import encode_png  # noqa: E402
+from data_schemas.messages import depth_image_metres  # noqa: E402
+
+
+def _timed(fn):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w, time.process_time() - c
+
+
+def stages(config: SynthConfig, samples: int, threads: int) -> dict[str, float]:
+    """Milliseconds per frame of each stage, on `samples` frames spread over the story."""
+    scene = SyntheticScene(config, threads=threads)
+    scene.view(0)  # build the Open3D scene and ray grid once
+    idx = np.linspace(0, config.frames - 1, samples).astype(int)
+    render = png = depth_msg = 0.0
+    for i in idx:
+        view, w, _ = _timed(lambda: scene.view(int(i)))
+        render += w
+        _, w, _ = _timed(lambda: encode_png(view.rgb))
+        png += w
+        _, w, _ = _timed(lambda: depth_image_metres(0, "camera", view.depth).SerializeToString())
+        depth_msg += w
+    n = len(idx)
+    return {"render_ms": 1000 * render / n, "png_ms": 1000 * png / n, "depth_message_ms": 1000 * depth_msg / n}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=600)
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=480)
+    ap.add_argument("--threads", type=int, default=2, help="Open3D ray-casting threads (default 2)")
+    ap.add_argument("--samples", type=int, default=20, help="frames for the per-stage breakdown")
+    ap.add_argument("--compression", default="lz4", choices=["lz4", "zstd", "none"])
+    ap.add_argument("--json", type=Path, default=REPO / "benchmarks" / "results" / "synth_speed.json")
+    args = ap.parse_args()
+    config = SynthConfig(frames=args.frames, width=args.width, height=args.height)
+    per_stage = stages(config, args.samples, args.threads)
+    load_before = os.getloadavg()[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "synth.mcap"
+        report, wall, cpu = _timed(lambda: generate_synthetic_mcap(out, config, compression=args.compression,
+                                                                   threads=args.threads))
+        size_mb = out.stat().st_size / 1e6
+    result = {
+        "frames": args.frames, "resolution": f"{args.width}x{args.height}", "threads": args.threads,
+        "compression": args.compression, "wall_s": wall, "cpu_s": cpu, "frames_per_s": args.frames / wall,
+        "output_mb": size_mb, "load_average_1min": [load_before, os.getloadavg()[0]], "cpus": os.cpu_count(),
+        "target_s_for_600_frames_640x480": 60.0, "projected_s_for_600": wall * 600 / args.frames,
+        "stages_ms_per_frame": per_stage, "python": platform.python_version(), "machine": platform.machine(),
+    }
+    print(f"{'frames':>7} {'size':>9} {'wall s':>8} {'cpu s':>8} {'fps':>6} {'MB':>7} {'600f proj. s':>12} {'load':>5}")
+    print(f"{args.frames:>7} {result['resolution']:>9} {wall:8.1f} {cpu:8.1f} {result['frames_per_s']:6.1f} "
+          f"{size_mb:7.1f} {result['projected_s_for_600']:12.1f} {load_before:5.1f}")
+    print("per frame: " + ", ".join(f"{k[:-3]} {v:.1f} ms" for k, v in per_stage.items()))
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(result, indent=1, sort_keys=True) + "\n")
+    print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
