@@ -206,8 +206,9 @@ class SessionRecorder:
 
 
 class StopSignals:
-    """SIGINT / SIGTERM set a flag instead of killing the process, so the file is finished properly.
-    Installed only from the main thread (Python's rule); restored on exit."""
+    """SIGINT / SIGTERM set a flag instead of killing the process, so the file is finished properly; a
+    second one raises KeyboardInterrupt (the .partial then stays for `recover`). Installed only from the
+    main thread (Python's rule); restored on exit."""
 
     def __init__(self) -> None:
         self.event = threading.Event()
@@ -215,6 +216,8 @@ class StopSignals:
         self._old: dict[int, object] = {}
 
     def _handler(self, signum, frame) -> None:
+        if self.event.is_set():  # a second signal: the user will not wait for a clean finish
+            raise KeyboardInterrupt
         self.name = signal.Signals(signum).name
         self.event.set()
 

@@ -88,7 +88,16 @@ def run(args: argparse.Namespace) -> int:
     options = record_options(args, args.output, args.force)
     check_output(args.output, args.force)
     source = open_source_from_args(args)
-    report = record(source, options)
+    try:
+        report = record(source, options)
+    except KeyboardInterrupt:
+        from recorders.session import partial_path_for
+
+        partial = partial_path_for(args.output)
+        if partial.exists():
+            print(f"scenevggt record: stopped without finishing; rescue the data with "
+                  f"`scenevggt recover {partial} -o {args.output}`", file=sys.stderr)
+        raise
     print(report.text(), file=sys.stderr)
     if report.failure:
         print(f"scenevggt record: source failed mid-stream, recording ended cleanly: {report.failure}",
