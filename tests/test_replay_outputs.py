@@ -54,3 +54,22 @@ def test_write_block_result_round_trips(tmp_path, assert_valid_mcap):
     assert diag["stage_s"] == 0.5 and diag["block_index"] == 0 and diag["timestamp_ns"] == 1001
     cloud = next(m for m in msgs if m.topic == T.MAP_POINTS).message
     assert cloud.frame_id == T.WORLD_FRAME and len(cloud.data) == 3 * cloud.point_stride
+
+
+def test_foxglove_layout_names_only_contract_topics():
+    import json
+    from pathlib import Path
+
+    layout = json.loads((Path(__file__).resolve().parents[1] / "foxglove_layout.json").read_text())
+    panels = layout["configById"]
+    three_d = panels["3D!scenevggt"]
+    assert three_d["followTf"] == T.CAMERA_FRAME and three_d["layers"]["grid"]["frameId"] == T.WORLD_FRAME
+    assert set(three_d["topics"]) <= set(T.TOPICS)
+    assert panels["Image!scenevggt"]["imageMode"]["imageTopic"] == T.COLOR_IMAGE
+    assert all(p["value"].startswith(T.POSE_RAW + ".") for p in panels["Plot!scenevggt"]["paths"])
+    assert panels["RawMessages!scenevggt"]["topicPath"] == T.OBJECT_STATES
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(panels)
