@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -18,6 +19,8 @@ CONVERTER_VERSION = f"0.1.0+contract{CONTRACT_VERSION}"
 
 
 def _quiet(total: int | None) -> bool:
+    if os.environ.get("SCENEVGGT_NO_PROGRESS"):
+        return True
     return not sys.stderr.isatty() and (total or 0) < 200
 
 

@@ -32,7 +32,7 @@ class McapWriter:
     """
 
     def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *, metadata_name: str = "recording",
-                 force: bool = False, compression: str = "lz4", chunk_size: int = 4 * 1024 * 1024,
+                 force: bool = False, compression: str = "lz4", chunk_size: int = 1024 * 1024,
                  channel_metadata: dict[str, dict[str, str]] | None = None,
                  work_path: str | os.PathLike | None = None) -> None:
         """`work_path` (recorders): write to this predictable file until close instead of a hidden temporary

@@ -324,3 +324,29 @@ def test_frame_source_says_what_is_missing(tmp_path):
     with pytest.raises(ContractError, match=r"nocal.mcap: no calibration channel /camera/rgb/calibration .*"
                                             r"the file has: /camera/rgb/image"):
         FrameSource(out)
+
+
+def test_unindexed_file_is_streamed_in_log_time_order_with_bounded_reordering(tmp_path):
+    """No chunk index (unchunked writer): local disorder is sorted out, far disorder is a clear error."""
+    from mcap.writer import Writer
+
+    def write(path, times):
+        with open(path, "wb") as f:
+            w = Writer(f, use_chunking=False)
+            w.start()
+            cid = w.register_channel("/x", "json", 0)
+            for t in times:
+                w.add_message(cid, t, b"{}", t)
+            w.finish()
+
+    near = tmp_path / "near.mcap"
+    write(near, [10, 30, 20, 40, 35, 50])
+    f = McapFile(near)
+    assert not f.indexed
+    assert [m.log_time_ns for m in f.messages()] == [10, 20, 30, 35, 40, 50]
+    far = tmp_path / "far.mcap"
+    write(far, list(range(1, 6000)) + [0])
+    with pytest.raises(McapFormatError, match=r"far.mcap: has no index and its messages are too far out of "
+                                              r"log-time order .*scenevggt recover"):
+        list(McapFile(far).messages())
+    assert len(list(McapFile(far)._raw_iter(None, log_time_order=False))) == 6000

@@ -20,6 +20,7 @@ from data_schemas.messages import decode_calibration, decode_depth, decode_frame
 from data_schemas.reader import McapFile
 from data_schemas.transforms import quat_to_matrix
 from scenevggt.cli import main
+from conftest import pymcap_doctor
 
 
 def stamp_text(ns: int) -> str:
@@ -77,6 +78,8 @@ def test_camera_from_name():
 def test_converted_file_is_valid_and_in_log_time_order(converted, assert_valid_mcap):
     out, report = converted
     assert_valid_mcap(out)
+    doctor = pymcap_doctor(out).stdout
+    assert "NON_MONOTONIC_LOG_TIME" not in doctor and "passed MCAP doctor checks (" in doctor
     f = McapFile(out)
     scan = f.scan()
     assert scan.error is None and scan.file_order_backwards == 0
