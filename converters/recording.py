@@ -149,24 +149,26 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
             if depth_intr is not None:
                 writer.write(TOP.DEPTH_CALIBRATION, calibration(t0, plan.depth_frame_id, depth_intr), t0)
             images = ordered_map(load, image_events, workers=workers)
-            for t, _, _, kind, src in events:
-                if kind == "color":
-                    writer.write(TOP.COLOR_IMAGE, next(images), t)
-                    stats.color += 1
-                    bar.update(1)
-                elif kind == "depth":
-                    writer.write(TOP.DEPTH_IMAGE, next(images), t)
-                    stats.depth += 1
-                elif kind == "tf":
-                    writer.write(TOP.GT_TF, frame_transforms(t, TOP.WORLD_FRAME, TOP.GT_CAMERA_FRAME,
-                                                             src.T_world_camera), t)
-                elif kind == "pose":
-                    writer.write(TOP.GT_POSE, pose_in_frame(t, TOP.WORLD_FRAME, src.T_world_camera), t)
-                    stats.poses += 1
-                else:
-                    writer.write(TOP.IMU, imu_message(src), t)
-                    stats.imu += 1
-            images.close()
+            try:
+                for t, _, _, kind, src in events:
+                    if kind == "color":
+                        writer.write(TOP.COLOR_IMAGE, next(images), t)
+                        stats.color += 1
+                        bar.update(1)
+                    elif kind == "depth":
+                        writer.write(TOP.DEPTH_IMAGE, next(images), t)
+                        stats.depth += 1
+                    elif kind == "tf":
+                        writer.write(TOP.GT_TF, frame_transforms(t, TOP.WORLD_FRAME, TOP.GT_CAMERA_FRAME,
+                                                                 src.T_world_camera), t)
+                    elif kind == "pose":
+                        writer.write(TOP.GT_POSE, pose_in_frame(t, TOP.WORLD_FRAME, src.T_world_camera), t)
+                        stats.poses += 1
+                    else:
+                        writer.write(TOP.IMU, imu_message(src), t)
+                        stats.imu += 1
+            finally:
+                images.close()  # stop the reader threads before the writer commits or aborts
     finally:
         bar.close()
     return stats

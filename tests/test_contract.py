@@ -350,3 +350,22 @@ def test_unindexed_file_is_streamed_in_log_time_order_with_bounded_reordering(tm
                                               r"log-time order .*scenevggt recover"):
         list(McapFile(far).messages())
     assert len(list(McapFile(far)._raw_iter(None, log_time_order=False))) == 6000
+
+
+def test_ordered_map_keeps_order_and_surfaces_errors_in_place():
+    import time
+
+    from converters.parallel import ordered_map
+
+    def slow_square(i: int) -> int:
+        time.sleep(0.002 * ((7 * i) % 5))  # finish out of order
+        if i == 13:
+            raise ValueError("item 13")
+        return i * i
+
+    assert list(ordered_map(slow_square, range(13), workers=3)) == [i * i for i in range(13)]
+    got = []
+    with pytest.raises(ValueError, match="item 13"):
+        for value in ordered_map(slow_square, range(40), workers=3, window=5):
+            got.append(value)
+    assert got == [i * i for i in range(13)]
