@@ -4,12 +4,14 @@ All noise is drawn from a generator seeded by (seed, frame index, stream), so an
 regenerated alone and a run is reproducible. Depth noise is relative: sigma(z) = S * z.
 A phone depth map (ARKit-like) also loses pixels beyond its range, at depth discontinuities (mixed
 pixels a LiDAR rejects) and at random (about 0.5 %); lost pixels are NaN (written as NaN in 32FC1).
+Every stored depth is rounded to 2^-13 m (0.12 mm), clean or not.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+DEPTH_QUANTUM_M = 2.0 ** -13  # 0.12 mm: invisible to any consumer, and it lets lz4 shrink the depth ~7x
 PHONE_MAX_RANGE_M = 5.5
 PHONE_DROPOUT = 0.005
 EDGE_JUMP_REL = 0.06  # a neighbour this much nearer / farther (relative) marks a discontinuity
@@ -34,10 +36,16 @@ def depth_edges(depth: np.ndarray) -> np.ndarray:
     return edge
 
 
+def quantise_depth(depth: np.ndarray) -> np.ndarray:
+    """Round to DEPTH_QUANTUM_M (exact binary fractions: the float32 mantissa ends in zeros, which compresses)."""
+    return (np.rint(depth * np.float32(1 / DEPTH_QUANTUM_M)) * np.float32(DEPTH_QUANTUM_M)).astype(np.float32)
+
+
 def degrade_depth(depth: np.ndarray, sigma_rel: float, phone: bool, seed: int, index: int) -> np.ndarray:
+    """The stored depth: quantised, plus noise and (phone) holes when asked for."""
     out = depth.astype(np.float32, copy=True)
     if sigma_rel <= 0 and not phone:
-        return out
+        return quantise_depth(out)
     rng = frame_rng(seed, index, _DEPTH_STREAM)
     if sigma_rel > 0:
         out *= (1.0 + sigma_rel * rng.standard_normal(out.shape)).astype(np.float32)
@@ -45,7 +53,7 @@ def degrade_depth(depth: np.ndarray, sigma_rel: float, phone: bool, seed: int, i
         lost = depth_edges(depth) | ~(depth <= PHONE_MAX_RANGE_M) | (rng.random(out.shape) < PHONE_DROPOUT)
         out[lost] = np.nan
     out[~(out > 0)] = np.nan
-    return out
+    return quantise_depth(out)
 
 
 def phone_confidence(depth: np.ndarray) -> np.ndarray:
