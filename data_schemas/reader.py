@@ -12,7 +12,8 @@ from typing import Any, Iterable, Iterator
 import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
-from mcap.records import Channel, Schema
+from mcap.records import Channel, MessageIndex, Schema
+from mcap.stream_reader import StreamReader
 
 from .errors import ContractError, McapFormatError
 from .json_messages import decode_json
@@ -185,8 +186,29 @@ class McapFile:
                             found[t][0], found[t][1], found[t][2]) for t, (s, c) in sorted(meta.items())]
 
     def _time_ranges_from_chunks(self) -> dict[int, tuple[int, int]]:
-        """Per-channel time ranges need message times; read them from the (small) chunk indexes + stream."""
+        """Per-channel time ranges from the message index records after each chunk (no decompression).
+
+        Falls back to scanning the messages when a file has no message indexes.
+        """
         ranges: dict[int, list[int]] = {}
+        try:
+            with open(self.path, "rb") as f:
+                for chunk in self._summary.chunk_indexes if self.indexed else []:
+                    for cid, offset in chunk.message_index_offsets.items():
+                        f.seek(offset)
+                        record = next(StreamReader(f, skip_magic=True).records)
+                        if not isinstance(record, MessageIndex):
+                            raise McapError("message index offset points elsewhere")
+                        if not record.records:
+                            continue
+                        times = [t for t, _ in record.records]
+                        r = ranges.setdefault(cid, [min(times), max(times)])
+                        r[0], r[1] = min(r[0], min(times)), max(r[1], max(times))
+            if self.indexed and any(c.message_index_offsets for c in self._summary.chunk_indexes):
+                return {k: (v[0], v[1]) for k, v in ranges.items()}
+        except (McapError, struct.error, ValueError, EOFError, StopIteration):
+            pass
+        ranges = {}
         for _, channel, message in self._raw_iter(None, log_time_order=False):
             r = ranges.setdefault(channel.id, [message.log_time, message.log_time])
             r[0] = min(r[0], message.log_time)
