@@ -369,3 +369,17 @@ def test_ordered_map_keeps_order_and_surfaces_errors_in_place():
         for value in ordered_map(slow_square, range(40), workers=3, window=5):
             got.append(value)
     assert got == [i * i for i in range(13)]
+
+
+def test_channel_info_from_summary_matches_a_full_scan(tmp_path):
+    out = tmp_path / "a.mcap"
+    write_small(out, n=30, chunk_size=32 * 1024)
+    f = McapFile(out)
+    assert len(f.summary.chunk_indexes) > 3
+    scan = f.scan().topics
+    infos = f.channels()
+    assert {c.topic for c in infos} == set(scan)
+    for c in infos:
+        assert (c.message_count, c.start_ns, c.end_ns) == (scan[c.topic].count, scan[c.topic].start_ns,
+                                                            scan[c.topic].end_ns)
+    assert {c.topic: c.schema_name for c in infos}[T.DEPTH_IMAGE] == "foxglove.RawImage"
