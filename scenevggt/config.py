@@ -20,7 +20,10 @@ import dataclasses
 import json
 import os
 import re
-import tomllib
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 import types
 import typing
 from dataclasses import dataclass, field

@@ -25,7 +25,10 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-import tomllib
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
