@@ -240,15 +240,79 @@ def test_existing_output_is_kept_without_force(tmp_path):
     assert len(FrameSource(path)) == 2
 
 
-def test_cli_errors_are_one_line_with_exit_code_2(tmp_path):
+def test_cli_errors_are_one_line_with_exit_code_2(tmp_path, capsys):
+    from scenevggt.cli import main
+
     out = tmp_path / "x.mcap"
     result = subprocess.run([sys.executable, "-m", "scenevggt", "synth", "-o", str(out), "--frames", "0"],
                             capture_output=True, text=True)
     assert result.returncode == 2 and "--frames must be at least 1" in result.stderr
     assert "Traceback" not in result.stderr and not out.exists()
-    ok = subprocess.run([sys.executable, "-m", "scenevggt", "synth", "-o", str(out), "--frames", "3", "--width", "32",
-                         "--height", "24"], capture_output=True, text=True)
-    assert ok.returncode == 0, ok.stderr
-    again = subprocess.run([sys.executable, "-m", "scenevggt", "synth", str(out), "--frames", "3"],
-                           capture_output=True, text=True)
-    assert again.returncode == 2 and "already exists" in again.stderr
+    assert main(["synth", "-o", str(out), "--frames", "3", "--width", "32", "--height", "24"]) == 0
+    assert "wrote" in capsys.readouterr().out
+    assert main(["synth", str(out), "--frames", "3"]) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert main(["synth", "--frames", "3"]) == 2
+    assert "no output given" in capsys.readouterr().err
+
+
+def _warp_depth(a, b, intr):
+    """Predicted z of frame a's pixels in frame b (GT poses), and where they land."""
+    v, u = np.mgrid[0:intr.height, 0:intr.width]
+    rays = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones(u.shape)], axis=-1)
+    pts_a = rays * a.depth[..., None]
+    T_ba = np.linalg.inv(b.T_world_camera) @ a.T_world_camera
+    pts_b = pts_a @ T_ba[:3, :3].T + T_ba[:3, 3]
+    ub = np.rint(pts_b[..., 0] / pts_b[..., 2] * intr.fx + intr.cx).astype(int)
+    vb = np.rint(pts_b[..., 1] / pts_b[..., 2] * intr.fy + intr.cy).astype(int)
+    inside = (ub >= 0) & (ub < intr.width) & (vb >= 0) & (vb < intr.height)
+    return pts_b[..., 2][inside], b.depth[vb[inside], ub[inside]]
+
+
+def test_gt_poses_agree_with_the_rendered_geometry():
+    """Frame a's depth moved by the GT relative pose predicts frame b's depth (up to occlusion / pixel rounding)."""
+    scene = SyntheticScene(SynthConfig(frames=300, width=160, height=120))
+    for i, j in [(0, 3), (100, 103), (200, 206)]:
+        z_pred, z_b = _warp_depth(scene.view(i), scene.view(j), scene.intrinsics)
+        assert np.mean(np.abs(z_pred - z_b) < 0.02 * z_b) > 0.9, (i, j)
+        # a wrong convention (inverse relative pose) does not fit
+        wrong = scene.view(j)
+        wrong.T_world_camera = scene.view(i).T_world_camera @ np.linalg.inv(wrong.T_world_camera) @ \
+            scene.view(i).T_world_camera
+        if j - i >= 6:
+            zp, zb = _warp_depth(scene.view(i), wrong, scene.intrinsics)
+            assert np.mean(np.abs(zp - zb) < 0.02 * zb) < 0.9
+
+
+def test_open3d_rgbd_odometry_tracks_consecutive_frames():
+    """Open3D's hybrid RGB-D odometry at 320x240 recovers the GT frame-to-frame motion (30 Hz)."""
+    import open3d as o3d
+
+    scene = SyntheticScene(SynthConfig(width=320, height=240))
+    K = scene.intrinsics
+    intr = o3d.camera.PinholeCameraIntrinsic(K.width, K.height, K.fx, K.fy, K.cx, K.cy)
+
+    def rgbd(view):
+        return o3d.geometry.RGBDImage.create_from_color_and_depth(
+            o3d.geometry.Image(np.ascontiguousarray(view.rgb)),
+            o3d.geometry.Image(np.nan_to_num(view.depth).astype(np.float32)), depth_scale=1.0, depth_trunc=8.0)
+
+    option = o3d.pipelines.odometry.OdometryOption()
+    option.depth_max = 8.0
+    for i in (70, 120, 200, 250):  # turning away, looking at the table, turning back, back at the chairs
+        a, b = scene.view(i), scene.view(i + 1)
+        ok, T, _ = o3d.pipelines.odometry.compute_rgbd_odometry(
+            rgbd(a), rgbd(b), intr, np.eye(4), o3d.pipelines.odometry.RGBDOdometryJacobianFromHybridTerm(), option)
+        truth = np.linalg.inv(b.T_world_camera) @ a.T_world_camera
+        E = np.linalg.inv(truth) @ T
+        angle = math.degrees(math.acos(np.clip((np.trace(E[:3, :3]) - 1) / 2, -1, 1)))
+        assert ok and angle < 0.2 and np.linalg.norm(E[:3, 3]) < 0.008, (i, angle, E[:3, 3])
+
+
+def test_a_one_frame_recording_is_valid_and_has_no_change(tmp_path, assert_valid_mcap):
+    path = tmp_path / "one.mcap"
+    report = generate_synthetic_mcap(path, SynthConfig(frames=1, width=32, height=24))
+    assert_valid_mcap(path)
+    assert report.frames == 1 and "too few frames" in " ".join(report.notes)
+    assert len(FrameSource(path)) == 1
+    assert not list(McapFile(path).messages([TOP.GT_EVENTS]))

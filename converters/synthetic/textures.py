@@ -10,6 +10,7 @@ into a neighbouring material.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -111,6 +112,7 @@ class TextureAtlas:
                          ).astype(np.float32)
 
 
+@lru_cache(maxsize=4)  # read-only once built; tests and the benchmark build several scenes per seed
 def build_atlas(seed: int) -> TextureAtlas:
     tiles = []
     for i, material in enumerate(MATERIALS):
@@ -118,4 +120,7 @@ def build_atlas(seed: int) -> TextureAtlas:
         tile = make_tile(material, rng)
         tiles.append(np.pad(tile, ((1, 1), (1, 1), (0, 0)), mode="wrap"))
     texel = np.array([m.texel_m for m in MATERIALS], dtype=np.float32)
-    return TextureAtlas(np.ascontiguousarray(np.concatenate(tiles, axis=0)), texel)
+    image = np.ascontiguousarray(np.concatenate(tiles, axis=0))
+    image.setflags(write=False)
+    texel.setflags(write=False)
+    return TextureAtlas(image, texel)
