@@ -59,39 +59,58 @@ def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.n
     return float(hits.mean()) >= overlap
 
 
-def misses_in_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules) -> tuple[int, bool]:
-    """(number of frames where the object should have been seen and was not, whether it was in view at all)."""
-    misses, in_view = 0, False
+@dataclass
+class BlockCheck:
+    """What the block's cameras say about one object that no tracklet observed."""
+
+    misses: int = 0  # frames where it should have been seen and was not (capped at 1 per block if so configured)
+    in_view: bool = False  # projected into at least one camera
+    seen_untracked_ns: list[int] | None = None  # frames where an untracked same-class mask covered it
+
+
+def check_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules) -> BlockCheck:
+    out = BlockCheck(seen_untracked_ns=[])
     for view in views:
         vis = object_visibility(obj.points, view.T_world_camera, view.intrinsics, view.depth, rules.depth_tolerance_m)
         if vis.in_view == 0:
             continue
-        in_view = True
+        out.in_view = True
+        if rules.untracked_counts_as_detection and _detected_by_mask(obj, view, vis.visible_u, vis.visible_v,
+                                                                     rules.association_overlap):
+            out.seen_untracked_ns.append(view.timestamp_ns)
+            continue
         if vis.f_vis <= rules.tau_vis or vis.area_fraction <= rules.tau_area:
             continue  # occluded (depth test fails) or a sliver at the border: no penalty
         if vis.visible_pixels < rules.min_missable_pixels:
             continue  # too small to have been segmented: not seeing it says nothing
-        if rules.untracked_counts_as_detection and _detected_by_mask(obj, view, vis.visible_u, vis.visible_v,
-                                                                     rules.association_overlap):
-            continue
-        misses += 1
+        out.misses += 1
     if rules.decay_unit == "block":
-        misses = min(misses, 1)
-    return misses, in_view
+        out.misses = min(out.misses, 1)
+    return out
 
 
 def update_unobserved(memory: ObjectMemory, observed: set[int], views: list[FrameView], rules: DecayRules,
                       now_ns: int) -> list[ChangeEvent]:
-    """Decay / retain / remove every object not observed in this block; returns the events."""
+    """Decay / retain / remove every object not observed in this block; returns the events.
+
+    An object that only an untracked detection covered (a mask that got no id, e.g. because the object
+    entered the view after the list's first frame) counts as seen: RECENT, c = 1, last seen then."""
     events: list[ChangeEvent] = []
     for obj in memory.live():
         if obj.object_id in observed or obj.state == REMOVED:
             continue
         was = obj.state
-        misses, in_view = misses_in_block(obj, views, rules)
-        if misses and rules.eta > 0:
-            obj.confidence = max(0.0, obj.confidence - rules.eta * misses)
+        check = check_block(obj, views, rules)
         pos = tuple(float(x) for x in obj.position)
+        if check.seen_untracked_ns:
+            obj.state, obj.confidence = RECENT, 1.0
+            obj.last_seen_ns = max(obj.last_seen_ns, max(check.seen_untracked_ns))
+            if was == RETAINED:
+                events.append(ChangeEvent(min(check.seen_untracked_ns), obj.object_id, obj.class_name, "reappeared",
+                                          pos, "seen by an untracked detection"))
+            continue
+        if check.misses and rules.eta > 0:
+            obj.confidence = max(0.0, obj.confidence - rules.eta * check.misses)
         if obj.confidence <= rules.removed_epsilon:
             obj.state, obj.confidence, obj.removed_ns = REMOVED, 0.0, now_ns
             events.append(ChangeEvent(now_ns, obj.object_id, obj.class_name, "removed", pos,
@@ -99,7 +118,7 @@ def update_unobserved(memory: ObjectMemory, observed: set[int], views: list[Fram
             continue
         obj.state = RETAINED
         if was == RECENT:
-            why = "not detected where expected" if misses else ("occluded" if in_view else "out of view")
+            why = "not detected where expected" if check.misses else ("occluded" if check.in_view else "out of view")
             events.append(ChangeEvent(now_ns, obj.object_id, obj.class_name, "left_view", pos, why))
     return events
 

@@ -23,7 +23,16 @@ class MemoryObject:
     removed_ns: int | None = None
     moved_to: int | None = None  # set once a "moved" event paired this (removed) object with a newcomer
     moved_from: int | None = None  # set on the newcomer of such a pair
-    observed_frames: list[int] = field(default_factory=list)  # timestamps observed in the latest block
+    observed_frames: list[int] = field(default_factory=list)  # frame times it was observed (bounded, newest last)
+    MAX_OBSERVED_FRAMES = 512
+
+    def note_observed(self, timestamps: list[int]) -> None:
+        """Remember when it was seen: two objects seen in the same frame are two objects (never merged)."""
+        merged = sorted(set(self.observed_frames) | {int(t) for t in timestamps})
+        self.observed_frames = merged[-self.MAX_OBSERVED_FRAMES:]
+
+    def co_observed(self, other: "MemoryObject") -> bool:
+        return not set(self.observed_frames).isdisjoint(other.observed_frames)
 
     @property
     def position(self) -> np.ndarray:

@@ -61,7 +61,14 @@ class ObjectMemory:
         keep.medians = np.concatenate([keep.medians, drop.medians])[-self.max_medians:]
         keep.first_seen_ns = min(keep.first_seen_ns, drop.first_seen_ns)
         keep.last_seen_ns = max(keep.last_seen_ns, drop.last_seen_ns)
+        keep.note_observed(drop.observed_frames)
+        if drop.last_seen_block > keep.last_seen_block:
+            keep.last_seen_block = drop.last_seen_block
+            keep.state, keep.confidence = drop.state, drop.confidence
         self.aliases[drop_id] = keep_id
+        for k, v in list(self.aliases.items()):
+            if v == drop_id:
+                self.aliases[k] = keep_id
 
     def live(self) -> list[MemoryObject]:
         return [o for _, o in sorted(self.objects.items())]

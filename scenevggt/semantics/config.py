@@ -44,6 +44,14 @@ class SemanticsConfig:
     max_points_per_object: int = 4096  # the object's point set cap (bounded host memory)
     max_median_history: int = 64  # per-frame median points kept per object for re-identification
     box_quantile: float = 0.02  # boxes span the [q, 1-q] quantiles of the points (robust to mask bleed)
+    # ours: a new tracklet seen only cut by the image border founds no object yet (its partial view would
+    # not re-identify with the whole object later); it stays "untracked" until seen whole
+    defer_border_objects: bool = True
+    border_px: int = 2
+    # ours: ... nor one within this distance of a same-class object nobody observed in the block (it may be
+    # that object seen from a non-overlapping side); after max_defer_blocks blocks it is founded anyway
+    ambiguity_radius_m: float = 0.6
+    max_defer_blocks: int = 3
     max_objects: int = 512  # memory cap; REMOVED objects are forgotten first, oldest first
 
     # --- re-identification ---
@@ -52,6 +60,7 @@ class SemanticsConfig:
     # ours, besides IoU: intersection over the smaller box. A partly occluded view (a chair behind its
     # sitter) has a small box inside the full view's box; IoU alone misses that. None = IoU only (paper).
     reid_containment_threshold: float | None = 0.6
+    reid_containment_margin_m: float = 0.05  # boxes grow by this for the containment test
     reid_chamfer_threshold_m: float = 0.3  # paper and authors
     reid_chamfer_mode: str = "mean"  # "mean" (paper: Chamfer) or "min" (authors: min of directed means)
     reid_use_median: bool = True  # paper: per-frame median points; authors: per-frame mean
@@ -79,6 +88,7 @@ class SemanticsConfig:
     seat_headroom_m: float = 1.0  # how far above the seat's top an occupant's points may reach
     seat_contact_m: float = 0.1  # contact test: seat points this close to an occupant ...
     seat_contact_fraction: float = 0.5  # ... making up this share of the seat's points occupy it
+    seat_occupant_min_confidence: float = 0.5  # remembered occupants decayed to this are not counted
     seat_max_age_s: float = 2.0  # a seat not observed within this time is "unknown"
     world_up: list[float] | None = None  # None: estimated from the cameras' -y axes (handheld, roughly level)
     ahead_deg: float = 10.0  # |bearing| below this reads "straight ahead"

@@ -22,15 +22,23 @@ class InstanceMask:
 
 
 def erode_masks(masks: list[InstanceMask], iterations: int, min_pixels: int) -> list[InstanceMask]:
-    """Slight erosion so that mask bleed onto the background does not become 3D points (paper, 3D segmentation)."""
+    """Slight erosion so that mask bleed onto the background does not become 3D points (paper, 3D segmentation).
+
+    A small or thin mask that erosion would shrink below `min_pixels` is kept as it was (a partly hidden
+    bag is a few dozen pixels; losing it costs more than its border pixels do); masks smaller than
+    `min_pixels` to begin with are dropped as noise."""
     out = []
     kernel = np.ones((3, 3), np.uint8)
+    floor = max(1, min_pixels)
     for m in masks:
+        if m.area < floor:
+            continue
         mask = m.mask
         if iterations > 0:
-            mask = cv2.erode(mask.astype(np.uint8), kernel, iterations=iterations).astype(bool)
-        if int(mask.sum()) >= max(1, min_pixels):
-            out.append(InstanceMask(mask, m.class_name, m.score))
+            eroded = cv2.erode(mask.astype(np.uint8), kernel, iterations=iterations).astype(bool)
+            if int(eroded.sum()) >= floor:
+                mask = eroded
+        out.append(InstanceMask(mask, m.class_name, m.score))
     return out
 
 
@@ -44,3 +52,17 @@ def label_image(masks: list[InstanceMask], shape: tuple[int, int]) -> np.ndarray
     for i in order:
         labels[masks[i].mask] = i + 1
     return labels
+
+
+def cut_by_border(mask: np.ndarray, border_px: int) -> bool:
+    """The mask reaches within `border_px` of the image edge, so the object may continue outside the view.
+
+    A mask spanning more than half the image in either direction counts as whole: such an object may never
+    fit the view, and waiting for it would leave it without an id forever."""
+    h, w = mask.shape
+    b = max(1, border_px)
+    touches = mask[:b].any() or mask[-b:].any() or mask[:, :b].any() or mask[:, -b:].any()
+    if not touches:
+        return False
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    return not (rows[-1] - rows[0] + 1 > h / 2 or cols[-1] - cols[0] + 1 > w / 2)

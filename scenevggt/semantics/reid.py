@@ -22,16 +22,20 @@ def box_iou(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.n
     return vi / union if union > 0 else 0.0
 
 
-def box_containment(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.ndarray) -> float:
-    """Intersection over the smaller box's volume: 1 when one box lies inside the other.
+def box_containment(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.ndarray,
+                    margin_m: float = 0.0) -> float:
+    """Intersection over the smaller box's volume: 1 when one box lies inside the other (both grown by
+    `margin_m`, so a fragment at the very edge of a quantile box, such as a chair's leg, still counts).
 
     Why besides IoU: an object seen only in part (a chair behind the person sitting on it) has a small box
     inside the box of its later, full view; their IoU is small although they are the same object.
     """
+    a_min, a_max = np.asarray(a_min) - margin_m, np.asarray(a_max) + margin_m
+    b_min, b_max = np.asarray(b_min) - margin_m, np.asarray(b_max) + margin_m
     inter = np.clip(np.minimum(a_max, b_max) - np.maximum(a_min, b_min), 0, None)
     vi = float(np.prod(inter))
-    va = float(np.prod(np.clip(np.asarray(a_max) - a_min, 0, None)))
-    vb = float(np.prod(np.clip(np.asarray(b_max) - b_min, 0, None)))
+    va = float(np.prod(np.clip(a_max - a_min, 0, None)))
+    vb = float(np.prod(np.clip(b_max - b_min, 0, None)))
     smaller = min(va, vb)
     return vi / smaller if smaller > 0 else 0.0
 
@@ -71,6 +75,7 @@ class ReidParams:
     iou_threshold: float = 0.3
     use_iou: bool = True
     containment_threshold: float | None = 0.6  # None: IoU only (the paper)
+    containment_margin_m: float = 0.05
     chamfer_threshold_m: float = 0.3
     chamfer_mode: str = "mean"
 
@@ -88,7 +93,7 @@ def match_score(c: ReidCandidate, t: ReidTarget, params: ReidParams) -> tuple[bo
         overlap = box_iou(c.box_min, c.box_max, t.box_min, t.box_max)
         ok = ok or overlap >= params.iou_threshold
         if not ok and params.containment_threshold is not None:
-            contained = box_containment(c.box_min, c.box_max, t.box_min, t.box_max)
+            contained = box_containment(c.box_min, c.box_max, t.box_min, t.box_max, params.containment_margin_m)
             if contained >= params.containment_threshold:
                 ok, overlap = True, contained
     return ok, d, overlap

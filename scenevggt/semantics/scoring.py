@@ -57,18 +57,24 @@ class IdLinks:
 
 def seat_block_agrees(ours: list[SeatAnswer], gt: list[SeatAnswer], visible_gt_chairs: set[int],
                       link: dict[int, int]) -> bool:
-    """True when every GT chair in view has an answer of ours (linked by id) with the same status."""
-    by_gt: dict[int, SeatAnswer] = {}
+    """The free-seat answer is right: the chairs in view that we call free are exactly the GT-free chairs in
+    view, and no chair we call free, in view or remembered, is occupied in GT (we never send anyone to
+    an occupied seat).
+
+    A GT-occupied chair in view that we do not answer for (too hidden to become an object) is not an
+    error: the question is where to sit, and we do not send anyone there."""
+    gt_status = {s.seat_id: s.status for s in gt}
+    ours_by_gt: dict[int, str] = {}
     for s in ours:
         g = link.get(s.seat_id)
-        if g is not None:
-            by_gt.setdefault(g, s)
-    gt_status = {s.seat_id: s.status for s in gt}
-    for chair in visible_gt_chairs:
-        mine = by_gt.get(chair)
-        if mine is None or mine.status != gt_status.get(chair):
+        if g is None:
+            continue
+        if s.status == "free" and gt_status.get(g) not in (None, "free"):
             return False
-    return True
+        ours_by_gt.setdefault(g, s.status)
+    gt_free = {c for c in visible_gt_chairs if gt_status.get(c) == "free"}
+    our_free = {c for c in visible_gt_chairs if ours_by_gt.get(c) == "free"}
+    return gt_free == our_free
 
 
 def state_of(objects: list[ObjectState], object_id: int) -> str | None:
@@ -76,3 +82,133 @@ def state_of(objects: list[ObjectState], object_id: int) -> str | None:
         if o.object_id == object_id:
             return o.state
     return None
+
+
+@dataclass
+class GroundTruthFrame:
+    """What scoring needs of one recorded frame."""
+
+    timestamp_ns: int
+    instance_ids: np.ndarray  # GT instance image (colour resolution)
+    T_world_camera: np.ndarray
+    intrinsics: object  # CameraIntrinsics
+    depth: np.ndarray  # colour resolution, for the "back in view" occlusion test
+    objects: list[ObjectState]
+    seats: list[SeatAnswer]
+
+
+@dataclass
+class BlockOutput:
+    block_index: int
+    frame_ts: list[int]  # the block's frames
+    instance_ids: list[np.ndarray | None]
+    objects: list[ObjectState]
+    seats: list[SeatAnswer]
+    events: list
+
+
+@dataclass
+class ChangeOutcome:
+    """How one GT change (a removal or a move) was handled."""
+
+    gt_object_id: int
+    kind: str
+    old_output_ids: set[int]
+    back_in_view_block: int | None  # first block after the change that sees the old place
+    removed_block: int | None  # first block (at or after the change) where an old output id is REMOVED
+    new_output_ids: set[int] = field(default_factory=set)  # output ids linked to the object after the change
+    new_alive_at_end: bool = False
+
+    @property
+    def removal_delay_blocks(self) -> int | None:
+        if self.back_in_view_block is None or self.removed_block is None:
+            return None
+        return self.removed_block - self.back_in_view_block
+
+
+@dataclass
+class SyntheticScore:
+    id_switches: dict[int, set[int]]
+    merges: dict[int, set[int]]
+    changes: list[ChangeOutcome]
+    seat_blocks: int
+    seat_blocks_agreeing: int
+
+    @property
+    def seat_agreement(self) -> float:
+        return self.seat_blocks_agreeing / self.seat_blocks if self.seat_blocks else 0.0
+
+
+def _in_view(p: np.ndarray, gt: GroundTruthFrame, margin_m: float = 0.15) -> bool:
+    Tcw = np.linalg.inv(gt.T_world_camera)
+    c = Tcw[:3, :3] @ np.asarray(p, np.float64) + Tcw[:3, 3]
+    if c[2] <= 0.1:
+        return False
+    K = gt.intrinsics
+    u, v = int(round(K.fx * c[0] / c[2] + K.cx)), int(round(K.fy * c[1] / c[2] + K.cy))
+    h, w = gt.depth.shape[:2]
+    if not (0 <= u < w and 0 <= v < h):
+        return False
+    d = gt.depth[v, u]
+    return bool(not np.isfinite(d) or d >= c[2] - margin_m)
+
+
+def _old_place(event) -> np.ndarray | None:
+    """Where the object was before the change: 'from=x,y,z' in a move's detail, else the event position."""
+    for part in (event.detail or "").split(";"):
+        if part.startswith("from="):
+            return np.array([float(v) for v in part[5:].split(",")])
+    return None if event.position is None else np.asarray(event.position, np.float64)
+
+
+def score_synthetic(blocks: list[BlockOutput], gt: dict[int, GroundTruthFrame], gt_events: list,
+                    chair_class: str = "chair") -> SyntheticScore:
+    """Score a run: ID switches of static objects, the handling of each GT change, free-seat agreement.
+
+    A chair counts as in view in a block when GT has it visible in the block's last frame and its seat
+    (the GT seat position, the centre of the seat's top) projects into that frame unoccluded: whether a
+    seat is free can only be seen when the seat is."""
+    links = IdLinks()
+    frame_block: list[int] = []
+    for b in blocks:
+        for ts, ids in zip(b.frame_ts, b.instance_ids):
+            links.add_frame(ids, gt[ts].instance_ids)
+            frame_block.append(b.block_index)
+    all_ts = [ts for b in blocks for ts in b.frame_ts]
+    changed = {e.object_id for e in gt_events}
+    static = sorted({g for g in links.outputs_of if g not in changed})
+    changes = []
+    for e in gt_events:
+        before = range(0, sum(1 for ts in all_ts if ts < e.timestamp_ns))
+        after = range(len(before), len(all_ts))
+        old_ids = links.output_for(e.object_id, before)
+        place = _old_place(e)
+        back = None
+        if place is not None:
+            for b in blocks:
+                if b.frame_ts[-1] >= e.timestamp_ns and any(_in_view(place, gt[ts]) for ts in b.frame_ts
+                                                              if ts >= e.timestamp_ns):
+                    back = b.block_index
+                    break
+        removed = None
+        for b in blocks:
+            if b.frame_ts[-1] < e.timestamp_ns:
+                continue
+            if any(state_of(b.objects, o) == "REMOVED" for o in old_ids):
+                removed = b.block_index
+                break
+        new_ids = links.output_for(e.object_id, after) if e.kind == "moved" else set()
+        alive = any(state_of(blocks[-1].objects, o) not in (None, "REMOVED") for o in new_ids)
+        changes.append(ChangeOutcome(e.object_id, e.kind, old_ids, back, removed, new_ids, alive))
+    one_to_one = {o: next(iter(g)) for o, g in links.gts_of.items() if len(g) == 1}
+    seat_blocks = agreeing = 0
+    for b in blocks:
+        last = gt[b.frame_ts[-1]]
+        seat_at = {st.seat_id: st.position for st in last.seats}
+        visible = {o.object_id for o in last.objects if o.class_name == chair_class and o.state == "RECENT"
+                   and o.object_id in seat_at and _in_view(np.asarray(seat_at[o.object_id]), last)}
+        if not visible:
+            continue
+        seat_blocks += 1
+        agreeing += seat_block_agrees(b.seats, last.seats, visible, one_to_one)
+    return SyntheticScore(links.id_switches(static), links.merges(), changes, seat_blocks, agreeing)

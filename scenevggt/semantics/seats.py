@@ -35,6 +35,7 @@ class SeatRule:
     quantile: float = 0.02
     contact_m: float = 0.1
     contact_fraction: float = 0.5
+    occupant_min_confidence: float = 0.5  # a remembered occupant decayed to this or below is probably gone
 
 
 def gravity_basis(up: np.ndarray) -> np.ndarray:
@@ -88,28 +89,34 @@ def occupies(seat_points: np.ndarray, occupant_points: np.ndarray, up: np.ndarra
     return contact_fraction(seat_points, occupant_points, rule.contact_m) >= rule.contact_fraction
 
 
-def _near(a: MemoryObject, b: MemoryObject, slack_m: float = 0.3) -> bool:
+def _near(a: np.ndarray, b: np.ndarray, slack_m: float = 0.3) -> bool:
     """Cheap pre-test: the boxes come within `slack_m` (most seat/occupant pairs are far apart)."""
-    if len(a.points) == 0 or len(b.points) == 0:
+    if len(a) == 0 or len(b) == 0:
         return False
-    a_lo, a_hi = a.points.min(axis=0), a.points.max(axis=0)
-    b_lo, b_hi = b.points.min(axis=0), b.points.max(axis=0)
+    a_lo, a_hi = a.min(axis=0), a.max(axis=0)
+    b_lo, b_hi = b.min(axis=0), b.max(axis=0)
     return bool(np.all(a_lo - slack_m <= b_hi) and np.all(b_lo - slack_m <= a_hi))
 
 
 def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray, now_ns: int,
-                 rule: SeatRule) -> list[SeatAnswer]:
-    """Every remembered seat with free / occupied / unknown, distance and bearing from the user; nearest first."""
+                 rule: SeatRule, untracked_occupants: list[np.ndarray] = ()) -> list[SeatAnswer]:
+    """Every remembered seat with free / occupied / unknown, distance and bearing from the user; nearest first.
+
+    Occupants are the remembered person / bag objects (not REMOVED, confidence above
+    `occupant_min_confidence`) and, as id 0, the point sets of occupant-class detections that got no id
+    in the latest frame (a bag seen but not yet tracked still takes the seat)."""
     seats = [o for o in objects if o.class_name in rule.seat_classes and o.state != REMOVED]
-    occupants = [o for o in objects if o.class_name in rule.occupant_classes and o.state != REMOVED]
+    occupants = [(o.object_id, o.points) for o in objects if o.class_name in rule.occupant_classes
+                 and o.state != REMOVED and o.confidence > rule.occupant_min_confidence]
+    occupants += [(0, p) for p in untracked_occupants if len(p)]
     answers = []
     for seat in seats:
-        occ = [o.object_id for o in occupants if _near(seat, o) and occupies(seat.points, o.points, up, rule)]
+        occ = [oid for oid, pts in occupants if _near(seat.points, pts) and occupies(seat.points, pts, up, rule)]
         recent = (now_ns - seat.last_seen_ns) <= rule.max_age_s * 1e9
         status = "occupied" if occ and recent else ("free" if recent else "unknown")
         pos = seat.position
         dist, bearing = distance_and_bearing(T_user, pos)
         answers.append(SeatAnswer(seat.object_id, seat.class_name, status, tuple(float(x) for x in pos), dist,
-                                  bearing, occ))
+                                  bearing, sorted(set(occ))))
     answers.sort(key=lambda a: (a.distance_m, a.seat_id))
     return answers

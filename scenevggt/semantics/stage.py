@@ -23,8 +23,8 @@ from scenevggt.pipeline.block import BlockGeometry
 from .config import SemanticsConfig
 from .ego import distance_and_bearing
 from .lifting import lift_mask
-from .masks import InstanceMask, erode_masks
-from .reid import ReidCandidate, ReidParams, ReidTarget, assign_reid
+from .masks import InstanceMask, cut_by_border, erode_masks
+from .reid import ReidCandidate, ReidParams, ReidTarget, assign_reid, match_score
 from .seats import SeatRule, seat_answers
 from .segmenter import Segmenter, build_segmenter
 from .tracking import ListTracking, TrackingParams, track_list
@@ -52,6 +52,7 @@ class _Lifted:
     points: np.ndarray  # [P, 3] all frames together
     medians: np.ndarray  # [F, 3] one per frame with points
     frame_ts: list[int]  # timestamps of those frames
+    whole: bool = True  # seen at least once not cut by the image border (or too big to fit anyway)
 
 
 class SemanticStage:
@@ -62,18 +63,21 @@ class SemanticStage:
         self.memory = ObjectMemory(seed=self.seed, max_points=config.max_points_per_object,
                                    max_medians=config.max_median_history, max_objects=config.max_objects)
         self._cache: dict[int, _CachedFrame] = {}
+        self._pending: list[list] = []  # deferred new-object candidates: [class, position, blocks deferred]
+        self._pending_seen: list[list] = []
         self._up_sum = np.zeros(3)
         c = config
         self._tracking = TrackingParams(c.grid_step_px, c.min_query_points, c.max_query_points,
                                         c.track_conf_threshold, c.min_votes)
         self._reid = ReidParams(c.reid_iou_threshold, c.reid_use_iou, c.reid_containment_threshold,
-                                c.reid_chamfer_threshold_m, c.reid_chamfer_mode)
+                                c.reid_containment_margin_m, c.reid_chamfer_threshold_m, c.reid_chamfer_mode)
         self._decay = DecayRules(c.eta, c.decay_unit, c.depth_tolerance_m, c.tau_vis, c.tau_area,
                                  c.untracked_counts_as_detection, c.association_overlap, c.removed_epsilon,
                                  c.moved_radius_m, c.reid_chamfer_threshold_m, c.min_missable_pixels)
         self._seats = SeatRule(list(c.seat_classes), list(c.occupant_classes), c.occupant_fraction, c.seat_margin_m,
                                c.seat_headroom_m, max_age_s=c.seat_max_age_s, quantile=c.box_quantile,
-                               contact_m=c.seat_contact_m, contact_fraction=c.seat_contact_fraction)
+                               contact_m=c.seat_contact_m, contact_fraction=c.seat_contact_fraction,
+                               occupant_min_confidence=c.seat_occupant_min_confidence)
 
     # ------------------------------------------------------------------ public
     def process(self, block: BlockGeometry) -> SemanticResult:
@@ -106,13 +110,17 @@ class SemanticStage:
         timings["semantics.lift_s"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
+        self._pending_seen = []
         ids, events = self._assign_ids(block, masks, tracking, lifted)
+        self._pending = self._pending_seen  # deferred candidates not seen again are forgotten
+        events += self._merge_duplicates(block)
+        ids = {k: self.memory.resolve(v) for k, v in ids.items()}
         timings["semantics.reid_s"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
         now_ns = block_frames[-1].timestamp_ns if block_frames else block.frames[-1].timestamp_ns
         views = self._views(block, masks, tracking)
-        observed = {ids[t.index] for t in tracking.tracklets if ids[t.index] and lifted[t.index] is not None
+        observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets if ids[t.index] and lifted[t.index] is not None
                     and any(ts in self._block_ts(block) for ts in lifted[t.index].frame_ts)}
         events += update_unobserved(self.memory, observed, views, self._decay, now_ns)
         events += pair_moved(self.memory, self._decay, now_ns)
@@ -124,7 +132,8 @@ class SemanticStage:
         T_user = block.T_world_camera_raw[-1]
         objects = self._object_states(T_user)
         self._up_sum += -block.T_world_camera_raw[block.num_keyframes:, :3, 1].sum(axis=0)
-        seats = seat_answers(self.memory.live(), T_user, self.world_up(), now_ns, self._seats)
+        seats = seat_answers(self.memory.live(), T_user, self.world_up(), now_ns, self._seats,
+                             self._untracked_occupants(block, masks, tracking))
         timings["semantics.ego_s"] = time.perf_counter() - t0
 
         timings["semantics.total_s"] = time.perf_counter() - t_all
@@ -168,10 +177,12 @@ class SemanticStage:
             known = first is not None and first.ids[t.index] != 0
             start = block.num_keyframes if known else 0
             pts, meds, ts = [], [], []
+            whole = False
             for s in range(start, len(block.frames)):
                 m = t.masks[s]
                 if m is None:
                     continue
+                whole = whole or not cut_by_border(masks[s][m].mask, c.border_px)
                 conf = block.depth_conf[s] if block.depth_conf is not None else None
                 p = lift_mask(masks[s][m].mask, block.depth[s], conf, block.intrinsics[s],
                               block.T_world_camera_raw[s], c.min_depth_conf, c.max_points_per_frame_instance)
@@ -180,7 +191,7 @@ class SemanticStage:
                 pts.append(p)
                 meds.append(np.median(p, axis=0) if c.reid_use_median else p.mean(axis=0))
                 ts.append(block.frames[s].timestamp_ns)
-            out.append(_Lifted(np.concatenate(pts), np.stack(meds).astype(np.float32), ts) if pts else None)
+            out.append(_Lifted(np.concatenate(pts), np.stack(meds).astype(np.float32), ts, whole) if pts else None)
         return out
 
     def _assign_ids(self, block: BlockGeometry, masks, tracking: ListTracking,
@@ -228,10 +239,13 @@ class SemanticStage:
                                               None, "reactivated after removal" if was == REMOVED
                                               else "re-identified"))
                 self._observe(obj, lf, block, block_ts, seen_block)
-            elif seen_block or block.num_keyframes == 0:
+            elif self._defer(tracking.tracklets[i].class_name, lf, claimed):
+                continue  # stays "untracked" for now (see _defer)
+            elif seen_block:
                 obj = self.memory.create(tracking.tracklets[i].class_name, lf.points, lf.medians, first_ts,
                                          max(lf.frame_ts), block.block_index)
-                obj.observed_frames = seen_block
+                obj.note_observed(lf.frame_ts)
+                obj.note_observed(seen_block)
                 ids[i] = obj.object_id
                 claimed.add(obj.object_id)
                 events.append(ChangeEvent(first_ts, obj.object_id, obj.class_name, "appeared",
@@ -251,12 +265,84 @@ class SemanticStage:
                 e.position = tuple(float(x) for x in self.memory.objects[e.object_id].position)
         return ids, events
 
+    def _defer(self, class_name: str, lf: _Lifted, claimed: set[int]) -> bool:
+        """Found no object yet on an ambiguous first view — one cut by the image border, or one near a
+        same-class object that nothing observed in this block (it may be that object, seen from a side
+        that does not overlap what we stored: the other leg of a chair behind its sitter). The view stays
+        untracked until it re-identifies or is unambiguous; a candidate deferred `max_defer_blocks`
+        blocks in a row is founded anyway."""
+        c = self.config
+        where = np.median(lf.medians, axis=0)
+        ambiguous = (c.defer_border_objects and not lf.whole) or any(
+            o.class_name == class_name and o.state != REMOVED and o.object_id not in claimed
+            and float(np.linalg.norm(o.position - where)) <= c.ambiguity_radius_m for o in self.memory.live())
+        if not ambiguous or c.max_defer_blocks <= 0:
+            return False
+        for entry in self._pending:
+            if entry[0] == class_name and float(np.linalg.norm(entry[1] - where)) <= c.reid_chamfer_threshold_m:
+                entry[1], entry[2] = where, entry[2] + 1
+                self._pending_seen.append(entry)
+                return entry[2] <= c.max_defer_blocks
+        entry = [class_name, where, 1]
+        self._pending_seen.append(entry)
+        return True
+
+    def _merge_duplicates(self, block: BlockGeometry) -> list[ChangeEvent]:
+        """Objects that turn out to be one (re-identification tests), never seen in the same frame, merge into
+        the older id; every stored id follows (aliases). Catches an object first seen in disjoint fragments
+        (the two legs of a chair behind its sitter) that a later full view connects."""
+        q = self.config.box_quantile
+        live = [o for o in self.memory.live() if o.state != REMOVED]
+        pairs = []
+        for i, a in enumerate(live):
+            for b in live[i + 1:]:
+                if a.class_name != b.class_name or a.co_observed(b):
+                    continue
+                if block.block_index not in (a.last_seen_block, b.last_seen_block):
+                    continue
+                lo_b, hi_b = b.box(q)
+                lo_a, hi_a = a.box(q)
+                ok, d, overlap = match_score(ReidCandidate(b.class_name, b.medians, lo_b, hi_b),
+                                             ReidTarget(a.object_id, a.class_name, a.medians, lo_a, hi_a), self._reid)
+                if ok:
+                    pairs.append((d, -overlap, a.object_id, b.object_id))
+        events = []
+        for _, _, keep, drop in sorted(pairs):
+            keep, drop = self.memory.resolve(keep), self.memory.resolve(drop)
+            if keep == drop or keep not in self.memory.objects or drop not in self.memory.objects:
+                continue
+            keep, drop = min(keep, drop), max(keep, drop)
+            if self.memory.objects[keep].co_observed(self.memory.objects[drop]):
+                continue
+            self.memory.merge(keep, drop, block.block_index)
+            obj = self.memory.objects[keep]
+            events.append(ChangeEvent(block.block_frames[-1].timestamp_ns if block.block_frames else 0, keep,
+                                      obj.class_name, "reappeared", tuple(float(x) for x in obj.position),
+                                      f"object {drop} was the same object: merged"))
+        return events
+
     def _observe(self, obj: MemoryObject, lf: _Lifted, block: BlockGeometry, block_ts: set[int],
                  seen_block: list[int]) -> None:
         if not seen_block:
             return
         self.memory.add_observation(obj, lf.points, lf.medians, max(seen_block), block.block_index)
-        obj.observed_frames = seen_block
+        obj.note_observed(seen_block)
+
+    def _untracked_occupants(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[np.ndarray]:
+        """3D points of the latest frame's occupant-class masks that got no id (they still take a seat)."""
+        s = len(block.frames) - 1
+        if s < block.num_keyframes:
+            return []
+        c = self.config
+        out = []
+        for m_idx, t_idx in enumerate(tracking.assignment[s]):
+            m = masks[s][m_idx]
+            if t_idx >= 0 or m.class_name not in c.occupant_classes:
+                continue
+            conf = block.depth_conf[s] if block.depth_conf is not None else None
+            out.append(lift_mask(m.mask, block.depth[s], conf, block.intrinsics[s], block.T_world_camera_raw[s],
+                                 c.min_depth_conf, c.max_points_per_frame_instance))
+        return out
 
     def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
         start = block.num_keyframes
