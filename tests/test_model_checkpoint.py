@@ -125,6 +125,13 @@ def test_not_a_checkpoint(tmp_path):
     path.write_text("this is not a checkpoint\n")
     with pytest.raises(CheckpointError, match="not a checkpoint file"):
         read_state_dict(path)
+    broken = tmp_path / "broken.safetensors"
+    broken.write_bytes(b"\x40\x00\x00\x00\x00\x00\x00\x00{\"a\": {\"dtype\":")
+    with pytest.raises(CheckpointError, match="cannot be read"):
+        read_state_dict(broken)
+    torch.save({"step": 3}, tmp_path / "ints.pt")
+    with pytest.raises(CheckpointError, match="state dict of tensors"):
+        read_state_dict(tmp_path / "ints.pt")
     with pytest.raises(CheckpointError, match="not found"):
         load_weights(VGGT(VGGTConfig(**TINY)), tmp_path / "absent.safetensors")
     with pytest.raises(CheckpointError, match="not a checkpoint file"):
