@@ -316,3 +316,20 @@ def test_a_one_frame_recording_is_valid_and_has_no_change(tmp_path, assert_valid
     assert report.frames == 1 and "too few frames" in " ".join(report.notes)
     assert len(FrameSource(path)) == 1
     assert not list(McapFile(path).messages([TOP.GT_EVENTS]))
+
+
+def test_a_failure_mid_render_leaves_nothing_at_the_target(tmp_path, monkeypatch):
+    from converters.synthetic import generate as G
+
+    real = G.SyntheticScene.view
+
+    def failing(self, index):
+        if index == 3:
+            raise RuntimeError("renderer broke at frame 3")
+        return real(self, index)
+
+    monkeypatch.setattr(G.SyntheticScene, "view", failing)
+    path = tmp_path / "broken.mcap"
+    with pytest.raises(RuntimeError, match="frame 3"):
+        generate_synthetic_mcap(path, SynthConfig(frames=6, width=32, height=24))
+    assert list(tmp_path.iterdir()) == []
