@@ -12,6 +12,8 @@ import numpy as np
 
 from data_schemas.records import CameraIntrinsics
 
+from .determinism import open3d_single_thread
+
 
 @dataclass
 class OdometryImage:
@@ -61,8 +63,9 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
     init = o3d.core.Tensor(np.linalg.inv(init_T_source_target), o3d.core.float64)
     K = o3d.core.Tensor(source.intrinsics.K, o3d.core.float64)
     try:
-        result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, init, 1.0, float(depth_max),
-                                                    criteria, methods[method], odometry.OdometryLossParams())
+        with open3d_single_thread():
+            result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, init, 1.0, float(depth_max),
+                                                        criteria, methods[method], odometry.OdometryLossParams())
     except RuntimeError:  # singular system: too little structure or overlap
         return OdometryOutcome(np.array(init_T_source_target, dtype=np.float64), 0.0, False)
     T = np.linalg.inv(result.transformation.numpy().astype(np.float64))

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .determinism import open3d_single_thread
+
 
 class VoxelMap:
     def __init__(self, voxel_size: float, initial_capacity: int = 1 << 16) -> None:
@@ -28,7 +30,8 @@ class VoxelMap:
             return np.zeros((0, 3), np.float32), np.zeros((0, 3), np.uint8)
         cloud = o3d.t.geometry.PointCloud(o3c.Tensor(np.ascontiguousarray(points, np.float32)))
         cloud.point.colors = o3c.Tensor(np.ascontiguousarray(colors, np.float32) / np.float32(255.0))
-        down = cloud.voxel_down_sample(self.voxel_size)  # world-aligned grid, mean per voxel
+        with open3d_single_thread():  # the per-voxel means must not depend on thread timing
+            down = cloud.voxel_down_sample(self.voxel_size)  # world-aligned grid, mean per voxel
         p = down.point.positions.numpy()
         c = np.clip(np.round(down.point.colors.numpy() * 255.0), 0, 255).astype(np.uint8)
         keys = np.floor(p / self.voxel_size).astype(np.int64)
