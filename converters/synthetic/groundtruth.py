@@ -4,7 +4,7 @@ Definitions (what eval scores against; also in the package docstring):
 - visible: an object is visible in a frame when its instance id covers at least
   `visible_min_pixels(width, height)` pixels of that frame's colour-resolution instance image
   (occlusion included: it is what the camera actually sees).
-- GT object states (one list per colour frame, at its timestamp): an object appears in the list from the
+- GT object states (one list per colour frame, at its timestamp; no block_index: align by time): an object appears in the list from the
   first frame it is visible; its state is RECENT when visible in this frame, RETAINED when it exists
   but is not visible, REMOVED once it has left the scene (from the change time on, whether or not the
   camera looks). confidence is 1 for RECENT / RETAINED, 0 for REMOVED. position is the centre of the

@@ -37,6 +37,8 @@ from .script import Timeline
 T = TypeVar("T")
 
 PNG_LEVEL = 1  # fast; the files are test data, not archives
+PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]  # RLE:
+# on these flat-shaded textures both faster and smaller than the default filter strategy
 PIPELINE_DEPTH = 4  # frames whose PNGs may be encoding while the next ones render
 
 
@@ -81,7 +83,7 @@ def prefetch(items: Iterator[T], depth: int) -> Iterator[T]:
 
 
 def encode_png(rgb: np.ndarray) -> bytes:
-    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL])
+    ok, buf = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR), PNG_PARAMS)
     assert ok, "OpenCV failed to encode a PNG"
     return buf.tobytes()
 
@@ -131,7 +133,7 @@ def _write_frame(writer: McapWriter, f: SynthFrame, png: bytes, config: SynthCon
         writer.write(TOP.DEPTH_CONFIDENCE, raw_image(t, cam, f.depth_confidence, CONFIDENCE_ENCODING), t)
     writer.write(TOP.COLOR_IMAGE, compressed_image(t, cam, png, "png"), t)
     writer.write(TOP.INSTANCE_IMAGE, raw_image(t, cam, f.instance_ids, INSTANCE_ENCODING), t)
-    writer.write(TOP.GT_OBJECTS, object_states_message(t, f.objects, block_index=f.index), t)
+    writer.write(TOP.GT_OBJECTS, object_states_message(t, f.objects), t)
     writer.write(TOP.GT_SEATS, seat_answers_message(t, f.seats), t)
     if f.events:
         writer.write(TOP.GT_EVENTS, change_events_message(t, f.events), t)

@@ -24,7 +24,7 @@ from data_schemas.transforms import matrix_to_quat
 from ..common import ConversionReport, progress_bar
 from .config import SCENE_VERSION, SynthConfig
 from .generate import iter_synthetic_frames
-from .write_mcap import PNG_LEVEL
+from .write_mcap import PNG_PARAMS
 
 TUM_DEPTH_SCALE = 5000.0
 BAG_NAME = f"scenevggt_synthetic_assistive_room_v{SCENE_VERSION}.bag"  # what the list headers name as source
@@ -69,10 +69,8 @@ def generate_synthetic_tum(path: str | os.PathLike, config: SynthConfig = SynthC
         intr = dintr = None
         for frame in iter_synthetic_frames(config, threads=threads):
             stamp = tum_stamp(frame.timestamp_ns)
-            cv2.imwrite(str(work / "rgb" / f"{stamp}.png"), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR),
-                        [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL])
-            cv2.imwrite(str(work / "depth" / f"{stamp}.png"), tum_depth_png(frame.depth),
-                        [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL])
+            cv2.imwrite(str(work / "rgb" / f"{stamp}.png"), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), PNG_PARAMS)
+            cv2.imwrite(str(work / "depth" / f"{stamp}.png"), tum_depth_png(frame.depth), PNG_PARAMS)
             rgb_lines.append(f"{stamp} rgb/{stamp}.png")
             depth_lines.append(f"{stamp} depth/{stamp}.png")
             T = frame.T_world_camera
