@@ -61,7 +61,7 @@ class GeometryConfig:
     # rgbd backend (CPU): Open3D RGB-D odometry within the list, at a working width.
     rgbd_width: int = 320  # odometry resolution (height keeps the aspect); 0 = the colour resolution
     rgbd_method: str = "hybrid"
-    rgbd_iterations: tuple[int, ...] = (20, 10, 5)  # per pyramid level, fine to coarse
+    rgbd_iterations: tuple[int, ...] = (20, 10, 5)  # per pyramid level, coarse to fine (Open3D order)
     rgbd_keyframe_interval: int = 10  # frames registered against one anchor before it is renewed
     rgbd_min_fitness: float = 0.3  # below this inlier fraction the anchor is renewed and the frame re-registered
     rgbd_depth_max: float = 6.0  # metres used by odometry
