@@ -79,9 +79,10 @@ def check_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules) ->
                                                                      rules.association_overlap):
             out.seen_untracked_ns.append(view.timestamp_ns)
             continue
-        if vis.f_vis <= rules.tau_vis or vis.area_fraction <= rules.tau_area:
+        if vis.f_vis <= rules.tau_vis or (rules.tau_area > 0 and vis.area_fraction <= rules.tau_area):
             continue  # occluded (depth test fails) or a sliver at the border: no penalty
-        if vis.visible_pixels < rules.min_missable_pixels:
+        if rules.min_missable_pixels > 0 and (vis.visible < rules.min_missable_pixels
+                                              or vis.visible_pixels < rules.min_missable_pixels):
             continue  # too small to have been segmented: not seeing it says nothing
         out.misses += 1
     if rules.decay_unit == "block":

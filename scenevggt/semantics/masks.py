@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -15,10 +15,23 @@ class InstanceMask:
     mask: np.ndarray  # bool HxW
     class_name: str
     score: float = 1.0
+    _area: int | None = field(default=None, repr=False, compare=False)
+    _bbox: tuple[int, int, int, int] | None = field(default=None, repr=False, compare=False)
 
     @property
     def area(self) -> int:
-        return int(self.mask.sum())
+        if self._area is None:
+            self._area = int(np.count_nonzero(self.mask))
+        return self._area
+
+    @property
+    def bbox(self) -> tuple[int, int, int, int]:
+        """(y0, y1, x0, x1), end-exclusive; (0, 0, 0, 0) for an empty mask. Work on this crop, not the image."""
+        if self._bbox is None:
+            rows, cols = np.flatnonzero(self.mask.any(axis=1)), np.flatnonzero(self.mask.any(axis=0))
+            self._bbox = (0, 0, 0, 0) if len(rows) == 0 else (int(rows[0]), int(rows[-1]) + 1, int(cols[0]),
+                                                              int(cols[-1]) + 1)
+        return self._bbox
 
 
 def erode_masks(masks: list[InstanceMask], iterations: int, min_pixels: int) -> list[InstanceMask]:
@@ -35,9 +48,13 @@ def erode_masks(masks: list[InstanceMask], iterations: int, min_pixels: int) -> 
             continue
         mask = m.mask
         if iterations > 0:
-            eroded = cv2.erode(mask.astype(np.uint8), kernel, iterations=iterations).astype(bool)
-            if int(eroded.sum()) >= floor:
-                mask = eroded
+            h, w = mask.shape
+            y0, y1, x0, x1 = m.bbox
+            y0, y1, x0, x1 = max(0, y0 - 1), min(h, y1 + 1), max(0, x0 - 1), min(w, x1 + 1)
+            crop = cv2.erode(mask[y0:y1, x0:x1].astype(np.uint8), kernel, iterations=iterations).astype(bool)
+            if int(np.count_nonzero(crop)) >= floor:
+                mask = np.zeros_like(mask)
+                mask[y0:y1, x0:x1] = crop
         out.append(InstanceMask(mask, m.class_name, m.score))
     return out
 
@@ -50,7 +67,9 @@ def label_image(masks: list[InstanceMask], shape: tuple[int, int]) -> np.ndarray
     labels = np.zeros(shape, dtype=np.int32)
     order = sorted(range(len(masks)), key=lambda i: (-masks[i].area, i))
     for i in order:
-        labels[masks[i].mask] = i + 1
+        y0, y1, x0, x1 = masks[i].bbox
+        crop = labels[y0:y1, x0:x1]
+        crop[masks[i].mask[y0:y1, x0:x1]] = i + 1
     return labels
 
 

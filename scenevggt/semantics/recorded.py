@@ -32,7 +32,8 @@ class RecordedSegmenter:
                                 f"{ids.shape[1]}x{ids.shape[0]}, colour is {frame.rgb.shape[1]}x{frame.rgb.shape[0]}")
         classes = frame.instance_classes or {}
         out = []
-        for value in np.unique(ids):
+        present = np.flatnonzero(np.bincount(ids.ravel()))  # cheaper than np.unique on an image
+        for value in present:
             if value == 0:
                 continue
             name = classes.get(int(value))

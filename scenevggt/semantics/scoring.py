@@ -161,54 +161,123 @@ def _old_place(event) -> np.ndarray | None:
     return None if event.position is None else np.asarray(event.position, np.float64)
 
 
-def score_synthetic(blocks: list[BlockOutput], gt: dict[int, GroundTruthFrame], gt_events: list,
-                    chair_class: str = "chair") -> SyntheticScore:
-    """Score a run: ID switches of static objects, the handling of each GT change, free-seat agreement.
+class SyntheticScorer:
+    """Incremental scoring (bounded memory: each block's GT frames can be dropped after `add_block`).
 
     A chair counts as in view in a block when GT has it visible in the block's last frame and its seat
     (the GT seat position, the centre of the seat's top) projects into that frame unoccluded: whether a
     seat is free can only be seen when the seat is."""
-    links = IdLinks()
-    frame_block: list[int] = []
-    for b in blocks:
-        for ts, ids in zip(b.frame_ts, b.instance_ids):
-            links.add_frame(ids, gt[ts].instance_ids)
-            frame_block.append(b.block_index)
-    all_ts = [ts for b in blocks for ts in b.frame_ts]
-    changed = {e.object_id for e in gt_events}
-    static = sorted({g for g in links.outputs_of if g not in changed})
-    changes = []
-    for e in gt_events:
-        before = range(0, sum(1 for ts in all_ts if ts < e.timestamp_ns))
-        after = range(len(before), len(all_ts))
-        old_ids = links.output_for(e.object_id, before)
-        place = _old_place(e)
-        back = None
-        if place is not None:
-            for b in blocks:
-                if b.frame_ts[-1] >= e.timestamp_ns and any(_in_view(place, gt[ts]) for ts in b.frame_ts
-                                                              if ts >= e.timestamp_ns):
-                    back = b.block_index
-                    break
-        removed = None
-        for b in blocks:
-            if b.frame_ts[-1] < e.timestamp_ns:
-                continue
-            if any(state_of(b.objects, o) == "REMOVED" for o in old_ids):
-                removed = b.block_index
-                break
-        new_ids = links.output_for(e.object_id, after) if e.kind == "moved" else set()
-        alive = any(state_of(blocks[-1].objects, o) not in (None, "REMOVED") for o in new_ids)
-        changes.append(ChangeOutcome(e.object_id, e.kind, old_ids, back, removed, new_ids, alive))
-    one_to_one = {o: next(iter(g)) for o, g in links.gts_of.items() if len(g) == 1}
-    seat_blocks = agreeing = 0
-    for b in blocks:
-        last = gt[b.frame_ts[-1]]
+
+    def __init__(self, gt_events: list, chair_class: str = "chair") -> None:
+        self.events = list(gt_events)
+        self.chair_class = chair_class
+        self.links = IdLinks()
+        self.frame_ts: list[int] = []
+        self.back_in_view: dict[int, int | None] = {i: None for i in range(len(self.events))}
+        self.removed_at: dict[int, int | None] = {i: None for i in range(len(self.events))}
+        self.block_objects: list[list[ObjectState]] = []
+        self.seat_checks: list[tuple[list[SeatAnswer], list[SeatAnswer], set[int]]] = []
+
+    def add_block(self, out: BlockOutput, gt_frames: list[GroundTruthFrame]) -> None:
+        for f, ids in zip(gt_frames, out.instance_ids):
+            self.links.add_frame(ids, f.instance_ids)
+            self.frame_ts.append(f.timestamp_ns)
+        for i, e in enumerate(self.events):
+            place = _old_place(e)
+            if (self.back_in_view[i] is None and place is not None and out.frame_ts[-1] >= e.timestamp_ns
+                    and any(_in_view(place, f) for f in gt_frames if f.timestamp_ns >= e.timestamp_ns)):
+                self.back_in_view[i] = out.block_index
+        self.block_objects.append((out.block_index, out.frame_ts[-1], out.objects))
+        last = gt_frames[-1]
         seat_at = {st.seat_id: st.position for st in last.seats}
-        visible = {o.object_id for o in last.objects if o.class_name == chair_class and o.state == "RECENT"
+        visible = {o.object_id for o in last.objects if o.class_name == self.chair_class and o.state == "RECENT"
                    and o.object_id in seat_at and _in_view(np.asarray(seat_at[o.object_id]), last)}
-        if not visible:
-            continue
-        seat_blocks += 1
-        agreeing += seat_block_agrees(b.seats, last.seats, visible, one_to_one)
-    return SyntheticScore(links.id_switches(static), links.merges(), changes, seat_blocks, agreeing)
+        if visible:
+            self.seat_checks.append((out.seats, last.seats, visible))
+
+    def score(self) -> SyntheticScore:
+        links = self.links
+        changed = {e.object_id for e in self.events}
+        static = sorted({g for g in links.outputs_of if g not in changed})
+        changes = []
+        for i, e in enumerate(self.events):
+            n_before = sum(1 for ts in self.frame_ts if ts < e.timestamp_ns)
+            old_ids = links.output_for(e.object_id, range(0, n_before))
+            removed = None
+            for block_index, last_ts, objects in self.block_objects:
+                if last_ts >= e.timestamp_ns and any(state_of(objects, o) == "REMOVED" for o in old_ids):
+                    removed = block_index
+                    break
+            new_ids = (links.output_for(e.object_id, range(n_before, len(self.frame_ts)))
+                       if e.kind == "moved" else set())
+            final = self.block_objects[-1][2] if self.block_objects else []
+            alive = any(state_of(final, o) not in (None, "REMOVED") for o in new_ids)
+            changes.append(ChangeOutcome(e.object_id, e.kind, old_ids, self.back_in_view[i], removed, new_ids, alive))
+        one_to_one = {o: next(iter(g)) for o, g in links.gts_of.items() if len(g) == 1}
+        agreeing = sum(seat_block_agrees(ours, gt, vis, one_to_one) for ours, gt, vis in self.seat_checks)
+        return SyntheticScore(links.id_switches(static), links.merges(), changes, len(self.seat_checks), agreeing)
+
+
+def score_synthetic(blocks: list[BlockOutput], gt: dict[int, GroundTruthFrame], gt_events: list,
+                    chair_class: str = "chair") -> SyntheticScore:
+    """Score a whole run held in memory (see SyntheticScorer)."""
+    scorer = SyntheticScorer(gt_events, chair_class)
+    for b in blocks:
+        scorer.add_block(b, [gt[ts] for ts in b.frame_ts])
+    return scorer.score()
+
+
+def ground_truth_channels(path) -> tuple[dict[int, list[ObjectState]], dict[int, list[SeatAnswer]], list]:
+    """GT object states and seats per frame time, and the GT change events, from a synthetic recording."""
+    from data_schemas import topics as T
+    from data_schemas.json_messages import decode_change_events, decode_object_states, decode_seat_answers
+    from data_schemas.reader import McapFile
+
+    objects: dict[int, list[ObjectState]] = {}
+    seats: dict[int, list[SeatAnswer]] = {}
+    events: list = []
+    for msg in McapFile(path).messages([T.GT_OBJECTS, T.GT_SEATS, T.GT_EVENTS]):
+        if msg.topic == T.GT_OBJECTS:
+            objects[msg.log_time_ns] = decode_object_states(msg.message)
+        elif msg.topic == T.GT_SEATS:
+            seats[msg.log_time_ns] = decode_seat_answers(msg.message)
+        else:
+            events.extend(decode_change_events(msg.message))
+    return objects, seats, events
+
+
+def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple[SyntheticScore, list[dict]]:
+    """Feed a synthetic recording (FrameSource) through a Pipeline and score it; also returns each block's
+    diagnostics. Memory stays bounded: GT frames are kept only until their block's result arrives."""
+    from data_schemas.frames import FrameSource
+
+    from .oracle import depth_at_colour
+
+    objects, seats, events = ground_truth_channels(path)
+    scorer = SyntheticScorer(events)
+    pending: dict[int, GroundTruthFrame] = {}
+    diagnostics: list[dict] = []
+
+    def consume(result) -> None:
+        if result is None:
+            return
+        ts = [f.timestamp_ns for f in result.frames]
+        out = BlockOutput(result.block_index, ts, [f.instance_ids for f in result.frames], result.objects,
+                          result.seats, result.events)
+        scorer.add_block(out, [pending.pop(t) for t in ts])
+        diagnostics.append(dict(result.diagnostics))
+
+    source = FrameSource(path)
+    frames = source
+    if progress:
+        from tqdm import tqdm
+
+        frames = tqdm(source, total=len(source), desc="pipeline", unit="frame", leave=False)
+    for frame in frames:
+        pending[frame.timestamp_ns] = GroundTruthFrame(frame.timestamp_ns, frame.instance_ids, frame.gt_T_world_camera,
+                                                       frame.intrinsics, depth_at_colour(frame),
+                                                       objects.get(frame.timestamp_ns, []),
+                                                       seats.get(frame.timestamp_ns, []))
+        consume(pipeline.push(frame))
+    consume(pipeline.finish())
+    return scorer.score(), diagnostics

@@ -185,7 +185,8 @@ class SemanticStage:
                 whole = whole or not cut_by_border(masks[s][m].mask, c.border_px)
                 conf = block.depth_conf[s] if block.depth_conf is not None else None
                 p = lift_mask(masks[s][m].mask, block.depth[s], conf, block.intrinsics[s],
-                              block.T_world_camera_raw[s], c.min_depth_conf, c.max_points_per_frame_instance)
+                              block.T_world_camera_raw[s], c.min_depth_conf, c.max_points_per_frame_instance,
+                              masks[s][m].bbox)
                 if len(p) == 0:
                     continue
                 pts.append(p)
@@ -341,7 +342,7 @@ class SemanticStage:
                 continue
             conf = block.depth_conf[s] if block.depth_conf is not None else None
             out.append(lift_mask(m.mask, block.depth[s], conf, block.intrinsics[s], block.T_world_camera_raw[s],
-                                 c.min_depth_conf, c.max_points_per_frame_instance))
+                                 c.min_depth_conf, c.max_points_per_frame_instance, m.bbox))
         return out
 
     def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
