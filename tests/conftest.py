@@ -27,7 +27,8 @@ def pymcap_doctor(path: Path) -> subprocess.CompletedProcess:
     """Run the independent MCAP implementation's checks on a file we wrote."""
     exe = shutil.which("pymcap-cli")
     assert exe, "pymcap-cli is part of the dev extra"
-    return subprocess.run([exe, "doctor", str(path)], capture_output=True, text=True)
+    env = dict(os.environ, COLUMNS="200")  # rich wraps its report to the terminal width
+    return subprocess.run([exe, "doctor", str(path)], capture_output=True, text=True, env=env)
 
 
 @pytest.fixture

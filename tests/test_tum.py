@@ -78,7 +78,7 @@ def test_camera_from_name():
 def test_converted_file_is_valid_and_in_log_time_order(converted, assert_valid_mcap):
     out, report = converted
     assert_valid_mcap(out)
-    doctor = pymcap_doctor(out).stdout
+    doctor = " ".join(pymcap_doctor(out).stdout.split())  # rich wraps lines by terminal width
     assert "NON_MONOTONIC_LOG_TIME" not in doctor and "passed MCAP doctor checks (" in doctor
     f = McapFile(out)
     scan = f.scan()
