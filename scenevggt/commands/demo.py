@@ -1,0 +1,104 @@
+"""`scenevggt demo`: the whole system end to end on the built-in synthetic scene, no GPU, no downloads.
+
+Renders the scene (next to OUT, or in a temporary folder), replays it through the pipeline (rgbd
+backend + recorded masks by default), writes the output MCAP and prints the evaluation against the
+scene's ground truth (trajectory, objects, change events, free seats).
+"""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "render the synthetic scene, run the pipeline on it and print the evaluation (CPU, a minute or two)"
+
+DEFAULT_FRAMES = 300
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("-o", "--output", metavar="OUT.mcap",
+                        help="keep the pipeline output here (and the rendered input beside it as OUT.input.mcap); "
+                             "without it everything lives in a temporary folder that is removed afterwards")
+    parser.add_argument("--frames", type=int, default=DEFAULT_FRAMES,
+                        help=f"frames of the synthetic story at 30 Hz (default {DEFAULT_FRAMES})")
+    parser.add_argument("--width", type=int, default=640, help="colour width (default 640)")
+    parser.add_argument("--height", type=int, default=480, help="colour height (default 480)")
+    parser.add_argument("--phone-depth", action="store_true", help="phone-LiDAR-like depth (256x192, noisy)")
+    parser.add_argument("--backend", choices=["rgbd", "vggt"], default="rgbd",
+                        help="geometry backend: rgbd (CPU, default) or vggt (the paper's; needs --weights, a GPU)")
+    parser.add_argument("--weights", metavar="PATH", help="VGGT weights (.safetensors / .pt) for --backend vggt")
+    parser.add_argument("--device", default=None, help="cpu, cuda or cuda:N (default: cuda for vggt when present)")
+    parser.add_argument("--segmenter", choices=["recorded", "none", "yolo"], default="recorded",
+                        help="instance masks: recorded (the scene's ground-truth masks, default), none, or yolo")
+    parser.add_argument("--threads", type=int, default=2, help="CPU threads (default 2)")
+    parser.add_argument("--force", action="store_true", help="overwrite OUT and its input file")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bars")
+
+
+def _device(args: argparse.Namespace) -> str:
+    if args.device:
+        return args.device
+    if args.backend == "vggt":
+        import torch
+
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    return "cpu"
+
+
+def run(args: argparse.Namespace) -> int:
+    import shutil
+    import tempfile
+    import time
+    from pathlib import Path
+
+    from converters.synthetic import SynthConfig, generate_synthetic_mcap
+    from scenevggt.commands.eval import format_report
+    from scenevggt.config import PipelineConfig
+    from scenevggt.errors import ConfigError, OutputError
+    from scenevggt.eval.evaluate import evaluate
+    from scenevggt.geometry.config import GeometryConfig
+    from scenevggt.replay import ReplayOptions, replay
+    from scenevggt.semantics.config import SemanticsConfig
+
+    if args.backend == "vggt" and not args.weights:
+        raise ConfigError("--backend vggt needs --weights PATH (the VGGT-1B checkpoint; the demo downloads nothing)")
+    synth = SynthConfig(frames=args.frames, width=args.width, height=args.height, phone_depth=args.phone_depth)
+    config = PipelineConfig(geometry=GeometryConfig(backend=args.backend, weights=args.weights),
+                            semantics=SemanticsConfig(segmenter=args.segmenter), threads=args.threads,
+                            device=_device(args))
+    temp = None
+    if args.output:
+        output = Path(args.output)
+        scene = output.with_name(output.stem + ".input.mcap")
+        for target in (output, scene):
+            if target.exists() and not args.force:
+                raise OutputError(f"{target} exists (use --force to overwrite)")
+        output.parent.mkdir(parents=True, exist_ok=True)
+    else:
+        temp = Path(tempfile.mkdtemp(prefix="scenevggt-demo-"))
+        output, scene = temp / "demo.mcap", temp / "demo.input.mcap"
+    try:
+        t0 = time.perf_counter()
+        generate_synthetic_mcap(scene, synth, force=True)
+        t1 = time.perf_counter()
+        summary = replay(scene, output, config, ReplayOptions(force=True, progress=not args.no_progress))
+        t2 = time.perf_counter()
+        report, _, _ = evaluate(output, scene)
+        print(f"synthetic scene: {args.frames} frames {args.width}x{args.height} in {t1 - t0:.1f} s"
+              + (f" -> {scene}" if temp is None else ""))
+        print(f"pipeline ({args.backend} backend, {args.segmenter} segmenter): {summary.frames_processed} frames, "
+              f"{summary.blocks} blocks in {t2 - t1:.1f} s ({summary.fps:.1f} frames/s)"
+              + (f" -> {output}" if temp is None else ""))
+        print(format_report(report))
+        if args.backend == "rgbd":
+            se3, _, _ = evaluate(output, scene, _se3_options())
+            print(f"ATE (se3, no scale; sensor depth is metric): RMSE {se3['ate_rmse']:.6f} m")
+    finally:
+        if temp is not None:
+            shutil.rmtree(temp, ignore_errors=True)
+    return 0
+
+
+def _se3_options():
+    from scenevggt.eval.evaluate import EvalOptions
+
+    return EvalOptions(alignment="se3")
