@@ -69,7 +69,7 @@ def main(argv=None) -> int:
               f"block {c.back_in_view_block}, REMOVED at block {c.removed_block} "
               f"(delay {c.removal_delay_blocks} blocks); new ids {sorted(c.new_output_ids)} alive={c.new_alive_at_end}")
     print(f"free-seat answers equal GT in {score.seat_blocks_agreeing}/{score.seat_blocks} blocks with a seat in view "
-          f"({100 * score.seat_agreement:.1f} %)")
+          f"({100 * score.seat_agreement:.1f} %); failed blocks {score.seat_blocks_failed}")
     keys = sorted({k for d in diags for k in d if k.startswith("semantics.") and k.endswith("_s")})
     if diags and "block.total_s" in diags[0]:
         total = np.array([d["block.total_s"] for d in diags])

@@ -57,7 +57,15 @@ def make_segmenter(config):
 def run(args: argparse.Namespace) -> int:
     from scenevggt.semantics.segment_recording import segment_recording
 
+    import os
+
+    from data_schemas.reader import McapFile
+    from scenevggt.errors import OutputError
+
     config = config_from_args(args)
+    McapFile(args.input)  # a missing or broken input fails before a model is loaded
+    if os.path.exists(args.output) and not args.force:
+        raise OutputError(f"{args.output}: exists (use --force to overwrite)")
     segmenter = make_segmenter(config)
     report = segment_recording(args.input, args.output, segmenter, config, force=args.force,
                                compression=args.compression)

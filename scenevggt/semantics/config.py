@@ -31,7 +31,7 @@ class SemanticsConfig:
 
     # --- 2D masks and query points ---
     erosion_px: int = 1  # iterations of a 3x3 erosion ("slight erosion"; authors: 3x3 once)
-    min_mask_pixels: int = 30  # masks smaller than this after erosion are dropped (noise)
+    min_mask_pixels: int = 10  # smaller masks are dropped as noise; erosion never shrinks a mask below this
     grid_step_px: int = 16  # uniform grid on colour pixels (authors: 20 px on the 518-wide model input)
     min_query_points: int = 8  # a mask with fewer grid points gets a finer grid of its own
     max_query_points: int = 4000  # bounds the track call's cost

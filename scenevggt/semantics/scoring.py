@@ -133,6 +133,7 @@ class SyntheticScore:
     changes: list[ChangeOutcome]
     seat_blocks: int
     seat_blocks_agreeing: int
+    seat_blocks_failed: list[int] = field(default_factory=list)
 
     @property
     def seat_agreement(self) -> float:
@@ -177,6 +178,7 @@ class SyntheticScorer:
         self.removed_at: dict[int, int | None] = {i: None for i in range(len(self.events))}
         self.block_objects: list[list[ObjectState]] = []
         self.seat_checks: list[tuple[list[SeatAnswer], list[SeatAnswer], set[int]]] = []
+        self.seat_blocks_checked: list[int] = []
 
     def add_block(self, out: BlockOutput, gt_frames: list[GroundTruthFrame]) -> None:
         for f, ids in zip(gt_frames, out.instance_ids):
@@ -194,6 +196,7 @@ class SyntheticScorer:
                    and o.object_id in seat_at and _in_view(np.asarray(seat_at[o.object_id]), last)}
         if visible:
             self.seat_checks.append((out.seats, last.seats, visible))
+            self.seat_blocks_checked.append(out.block_index)
 
     def score(self) -> SyntheticScore:
         links = self.links
@@ -214,8 +217,10 @@ class SyntheticScorer:
             alive = any(state_of(final, o) not in (None, "REMOVED") for o in new_ids)
             changes.append(ChangeOutcome(e.object_id, e.kind, old_ids, self.back_in_view[i], removed, new_ids, alive))
         one_to_one = {o: next(iter(g)) for o, g in links.gts_of.items() if len(g) == 1}
-        agreeing = sum(seat_block_agrees(ours, gt, vis, one_to_one) for ours, gt, vis in self.seat_checks)
-        return SyntheticScore(links.id_switches(static), links.merges(), changes, len(self.seat_checks), agreeing)
+        agree = [seat_block_agrees(ours, gt, vis, one_to_one) for ours, gt, vis in self.seat_checks]
+        failed = [b for b, ok in zip(self.seat_blocks_checked, agree) if not ok]
+        return SyntheticScore(links.id_switches(static), links.merges(), changes, len(self.seat_checks), sum(agree),
+                              failed)
 
 
 def score_synthetic(blocks: list[BlockOutput], gt: dict[int, GroundTruthFrame], gt_events: list,
