@@ -61,7 +61,8 @@ class GeometryConfig:
     # rgbd backend (CPU): Open3D RGB-D odometry within the list, at a working width.
     rgbd_width: int = 320  # odometry resolution (height keeps the aspect); 0 = the colour resolution
     rgbd_method: str = "hybrid"
-    rgbd_iterations: tuple[int, ...] = (20, 10, 5)  # per pyramid level, coarse to fine (Open3D order)
+    rgbd_iterations: tuple[int, ...] = (30, 20, 10, 5)  # per pyramid level, coarse to fine (Open3D order);
+    # 4 levels (coarsest 40 px wide at 320) converge from a constant-velocity guess at turns up to ~170 deg/s
     rgbd_keyframe_interval: int = 10  # frames registered against one anchor before it is renewed
     rgbd_min_fitness: float = 0.3  # below this inlier fraction the anchor is renewed and the frame re-registered
     rgbd_depth_max: float = 6.0  # metres used by odometry

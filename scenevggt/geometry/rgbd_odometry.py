@@ -50,7 +50,7 @@ def prepare(rgb: np.ndarray, depth: np.ndarray, intrinsics: CameraIntrinsics, wi
 
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
-             method: str = "hybrid", iterations: tuple[int, ...] = (20, 10, 5), depth_max: float = 6.0,
+             method: str = "hybrid", iterations: tuple[int, ...] = (30, 20, 10, 5), depth_max: float = 6.0,
              min_fitness: float = 0.3) -> OdometryOutcome:
     """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess."""
     import open3d as o3d

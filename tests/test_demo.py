@@ -1,0 +1,37 @@
+"""`scenevggt demo`: synthetic scene -> replay -> evaluation, end to end on the CPU."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+from data_schemas import topics as T
+from data_schemas.reader import McapFile
+from scenevggt.cli import main
+
+
+def test_demo_end_to_end(tmp_path, capsys, assert_valid_mcap):
+    out = tmp_path / "demo.mcap"
+    rc = main(["demo", "-o", str(out), "--frames", "90", "--width", "320", "--height", "240", "--no-progress"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    scene = tmp_path / "demo.input.mcap"
+    assert out.is_file() and scene.is_file()
+    assert_valid_mcap(out)
+    topics = McapFile(out).topics()
+    for topic in (T.POSE_RAW, T.POSE_SMOOTHED, T.MAP_POINTS, T.OBJECT_STATES):
+        assert topic in topics
+    se3 = float(re.search(r"ATE \(se3.*RMSE ([0-9.]+) m", text).group(1))
+    sim3 = float(re.search(r"ATE \(sim3.*RMSE ([0-9.]+) m", text).group(1))
+    assert se3 < 0.01 and sim3 < 0.01, text
+    assert "objects:" in text and "90 frames" in text
+    # A second run refuses to overwrite without --force, and leaves the files alone.
+    before = out.stat().st_mtime_ns
+    assert main(["demo", "-o", str(out), "--frames", "90", "--no-progress"]) == 2
+    assert "exists" in capsys.readouterr().err and out.stat().st_mtime_ns == before
+
+
+def test_demo_vggt_needs_weights(capsys):
+    assert main(["demo", "--backend", "vggt", "--no-progress"]) == 2
+    assert "--weights" in capsys.readouterr().err
