@@ -123,7 +123,8 @@ def test_eval_cli_on_a_replay(replayed, capsys):
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     o = r["objects"]
     assert (o["gt_objects"], o["found"], o["missed"], o["hallucinated"], o["id_switches"]) == (3, 3, 0, 0, 0)
-    assert (o["gt_events"], o["events_detected"], o["events_false"], o["seat_accuracy"]) == (5, 5, 0, 1.0)
+    # of the scripted events only one is a scene change (the others are appearances, left-view, ...)
+    assert (o["gt_events"], o["events_detected"], o["events_false"], o["seat_accuracy"]) == (1, 1, 0, 1.0)
     assert "ATE (none" in capsys.readouterr().out
     # se3 alignment removes the constant offset; TUM text works as the estimate too
     assert main(["eval", str(out), "--gt", str(rec), "--align", "se3", "--json", str(report)]) == 2  # exists
@@ -152,6 +153,7 @@ def test_object_metrics_count_misses_hallucinations_and_switches():
     def o(oid, cls, pos, state="RECENT"):
         return ObjectState(oid, cls, state, 0.9, pos, pos, pos, 0, 0)
 
+    s = 1_000_000_000
     gt = ObjectTimelines(objects=[(10, [o(1, "chair", (0, 0, 0)), o(2, "person", (3, 0, 0))]),
                                   (20, [o(1, "chair", (0, 0, 0)), o(2, "person", (3, 0, 0))])],
                          events=[ChangeEvent(10, 1, "chair", "appeared"), ChangeEvent(20, 2, "person", "removed")])
@@ -159,8 +161,35 @@ def test_object_metrics_count_misses_hallucinations_and_switches():
                                    (20, [o(8, "chair", (0.0, 0.2, 0)), o(9, "person", (9, 0, 0))])],
                           events=[ChangeEvent(11, 7, "chair", "appeared"), ChangeEvent(20, 9, "person", "moved")])
     m = evaluate_objects(gt, est, match_radius_m=0.5, event_window_s=1.0)
+    # the chair is static: its id changing 7 -> 8 is a switch; the person is never matched (9 m away)
     assert (m.gt_objects, m.found, m.missed, m.hallucinated, m.id_switches) == (2, 1, 1, 1, 1)
-    assert (m.gt_events, m.events_detected, m.events_missed, m.events_false) == (2, 1, 1, 1)
+    # only scene changes are scored: "appeared" is an observation; the "moved" concerns no matched object
+    assert (m.gt_events, m.events_detected, m.events_missed, m.events_false) == (1, 0, 1, 1)
+
+
+def test_changes_are_detected_only_after_they_happen_within_the_window():
+    from data_schemas.records import ChangeEvent, ObjectState
+    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+
+    def o(oid, cls, pos):
+        return ObjectState(oid, cls, "RECENT", 0.9, pos, pos, pos, 0, 0)
+
+    s = 1_000_000_000
+    gt = ObjectTimelines(objects=[(0, [o(7, "person", (1, 0, 0)), o(9, "backpack", (2, 0, 0))])],
+                         events=[ChangeEvent(10 * s, 7, "person", "removed"), ChangeEvent(11 * s, 9, "backpack", "moved")])
+
+    def run(events, window=5.0):
+        est = ObjectTimelines(objects=[(0, [o(70, "person", (1, 0, 0)), o(90, "backpack", (2.1, 0, 0))])],
+                              events=events)
+        m = evaluate_objects(gt, est, event_window_s=window)
+        return m.events_detected, m.events_missed, m.events_false
+
+    late_but_in_window = [ChangeEvent(13 * s, 70, "person", "removed"), ChangeEvent(14 * s, 90, "backpack", "removed"),
+                          ChangeEvent(14 * s, 90, "backpack", "moved")]
+    assert run(late_but_in_window) == (2, 0, 0)  # the bag's removed + moved explain one move
+    assert run(late_but_in_window, window=2.0) == (0, 2, 3)
+    assert run([ChangeEvent(5 * s, 70, "person", "removed")]) == (0, 2, 1)  # before the change happened
+    assert run([ChangeEvent(12 * s, 70, "person", "moved")]) == (0, 2, 0)  # wrong kind, but explained
 
 
 def test_reconstruction_metrics_on_a_known_offset():

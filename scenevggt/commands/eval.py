@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--recon-voxel", type=float, default=0.01, help="GT cloud voxel, m (default 0.01)")
     parser.add_argument("--no-icp", action="store_true", help="skip the ICP refinement of the reconstruction")
     parser.add_argument("--match-radius", type=float, default=0.5, help="object match radius, m (default 0.5)")
-    parser.add_argument("--event-window", type=float, default=2.0, help="change-event match window, s (default 2)")
+    parser.add_argument("--event-window", type=float, default=5.0,
+                        help="a change counts as detected up to this many seconds after it happened (default 5)")
     parser.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
     parser.add_argument("--plot", metavar="FILE.png", help="write plots (trajectory, error, object states)")
     parser.add_argument("--force", action="store_true", help="overwrite existing --json / --plot files")

@@ -27,7 +27,7 @@ class EvalOptions:
     recon_voxel_m: float = 0.01
     icp: bool = True
     match_radius_m: float = 0.5
-    event_window_s: float = 2.0
+    event_window_s: float = 5.0
 
 
 def _is_mcap(path: Path) -> bool:

@@ -7,12 +7,20 @@ by the trajectory alignment. Candidate pairs must have the same class and be wit
 Only GT objects that are not REMOVED take part, and only estimated objects that are not REMOVED.
 - found / missed: GT objects matched at least once / never; hallucinated: estimated objects never
   matched to any GT object.
-- ID switches: for each GT object, how often its matched estimated id changes between consecutive
-  matches (as in CLEAR-MOT).
-- Events: an estimated event detects a GT event of the same kind on the same GT object (estimated id
-  mapped to the GT id it was matched to most often) within `event_window_s`; one-to-one, earliest first.
-- Seats: at each GT seat message, each GT seat with status free/occupied is matched (class + radius)
-  to the estimate's latest seat answers; correct if the status is the same; unmatched counts as wrong.
+- ID switches: for each STATIC GT object (one no GT event concerns), how often its matched estimated id
+  changes between consecutive matches (as in CLEAR-MOT). A moved or removed object legitimately gets a
+  new id or none, so it is not counted.
+- Events: only scene changes are scored (kinds in CHANGE_KINDS); "appeared" / "left_view" / "reappeared"
+  are observations of the camera, not changes of the scene. A change can only be noticed once its place
+  is back in view, so an estimated event detects a GT change when it concerns the same GT object
+  (estimated id mapped to the GT id it was matched to most often), comes at most 1 s before and
+  `event_window_s` after it, and has a fitting kind: `removed` for a GT removal; `moved` or `removed`
+  for a GT move (the old instance is removed and the object re-identified or founded anew at its new
+  place). Further estimated change events on a GT object with a GT change in the window explain the same
+  change and are not false; every other estimated change event is false.
+- Seats: at each estimated seat answer (a block's end), each GT seat with status free/occupied whose chair
+  is in view (its GT object RECENT at that time) is matched (class + radius) to the estimate's latest seat answers; correct
+  if the status is the same; unmatched counts as wrong. A seat out of view cannot be judged by looking.
 """
 
 from __future__ import annotations
@@ -104,8 +112,53 @@ def _greedy_match(gt_items, est_items, est_positions, radius: float) -> list[tup
     return out
 
 
+CHANGE_KINDS = ("removed", "moved")
+_DETECTS = {"removed": ("removed",), "moved": ("moved", "removed")}
+_EARLY_SLACK_NS = 1_000_000_000
+
+
+def _score_events(gt_events, est_events, est_to_gt: dict[int, int], window_s: float) -> tuple[int, int, int]:
+    """(detected, GT changes, false estimated changes) by the rule in the module docstring."""
+    window = round(window_s * 1e9)
+    changes = sorted((e for e in gt_events if e.kind in CHANGE_KINDS), key=lambda e: (e.timestamp_ns, e.object_id))
+    estimated = sorted((e for e in est_events if e.kind in CHANGE_KINDS), key=lambda e: (e.timestamp_ns, e.object_id))
+
+    def concerns(ee, ge) -> bool:
+        return (est_to_gt.get(ee.object_id) == ge.object_id
+                and ge.timestamp_ns - _EARLY_SLACK_NS <= ee.timestamp_ns <= ge.timestamp_ns + window)
+
+    used: set[int] = set()
+    detected = 0
+    for ge in changes:
+        hit = next((k for k, ee in enumerate(estimated) if k not in used and ee.kind in _DETECTS[ge.kind]
+                    and concerns(ee, ge)), None)
+        if hit is not None:
+            used.add(hit)
+            detected += 1
+    false_events = sum(1 for k, ee in enumerate(estimated)
+                       if k not in used and not any(concerns(ee, ge) for ge in changes))
+    return detected, len(changes), false_events
+
+
+def _score_seats(gt: ObjectTimelines, est_seats, alignment: Alignment, radius: float) -> tuple[int, int]:
+    answers = correct = 0
+    gt_objects = sorted(gt.objects, key=lambda x: x[0])
+    gt_seats = sorted(gt.seats, key=lambda x: x[0])
+    for t, e_items in est_seats:  # judged when the answer is given: at each block's end
+        in_view = {o.object_id for o in _latest(gt_objects, t) if o.state == "RECENT"}
+        g_items = [s for s in _latest(gt_seats, t)
+                   if s.status in ("free", "occupied") and (not gt_objects or s.seat_id in in_view)]
+        positions = alignment.apply(np.array([s.position for s in e_items]).reshape(-1, 3)) if e_items else []
+        pairs = dict(_greedy_match(g_items, e_items, positions, radius))
+        for i, g in enumerate(g_items):
+            answers += 1
+            if i in pairs and e_items[pairs[i]].status == g.status:
+                correct += 1
+    return answers, correct
+
+
 def evaluate_objects(gt: ObjectTimelines, est: ObjectTimelines, alignment: Alignment | None = None,
-                     match_radius_m: float = 0.5, event_window_s: float = 2.0) -> ObjectMetrics:
+                     match_radius_m: float = 0.5, event_window_s: float = 5.0) -> ObjectMetrics:
     alignment = alignment or Alignment.identity()
     est_objects = sorted(est.objects, key=lambda x: x[0])
     est_seats = sorted(est.seats, key=lambda x: x[0])
@@ -129,31 +182,11 @@ def evaluate_objects(gt: ObjectTimelines, est: ObjectTimelines, alignment: Align
             votes[eid][gid] += 1
     for _, est_list in est_objects:  # estimated objects seen outside GT times count too
         est_ids.update(o.object_id for o in est_list if o.state != "REMOVED")
-    switches = sum(sum(1 for a, b in zip(h, h[1:]) if a != b) for h in history.values())
+    changed = {e.object_id for e in gt.events if e.kind in CHANGE_KINDS}
+    switches = sum(sum(1 for a, b in zip(h, h[1:]) if a != b) for gid, h in history.items() if gid not in changed)
     est_to_gt = {eid: c.most_common(1)[0][0] for eid, c in votes.items()}
-    # events
-    window = round(event_window_s * 1e9)
-    gt_events = sorted(gt.events, key=lambda e: (e.timestamp_ns, e.object_id))
-    remaining = sorted(est.events, key=lambda e: (e.timestamp_ns, e.object_id))
-    detected = 0
-    for ge in gt_events:
-        hit = next((k for k, ee in enumerate(remaining) if ee.kind == ge.kind
-                    and est_to_gt.get(ee.object_id) == ge.object_id
-                    and abs(ee.timestamp_ns - ge.timestamp_ns) <= window), None)
-        if hit is not None:
-            remaining.pop(hit)
-            detected += 1
-    # seats
-    answers = correct = 0
-    for t, gt_list in sorted(gt.seats, key=lambda x: x[0]):
-        g_items = [s for s in gt_list if s.status in ("free", "occupied")]
-        e_items = _latest(est_seats, t)
-        positions = alignment.apply(np.array([s.position for s in e_items]).reshape(-1, 3)) if e_items else []
-        pairs = dict(_greedy_match(g_items, e_items, positions, match_radius_m))
-        for i, g in enumerate(g_items):
-            answers += 1
-            if i in pairs and e_items[pairs[i]].status == g.status:
-                correct += 1
+    detected, gt_changes, false_events = _score_events(gt.events, est.events, est_to_gt, event_window_s)
+    answers, correct = _score_seats(gt, est_seats, alignment, match_radius_m)
     return ObjectMetrics(len(gt_ids), len(matched_gt), len(gt_ids - matched_gt), len(est_ids - matched_est),
-                         switches, len(gt_events), detected, len(gt_events) - detected, len(remaining), answers,
+                         switches, gt_changes, detected, gt_changes - detected, false_events, answers,
                          correct, match_radius_m, event_window_s)
