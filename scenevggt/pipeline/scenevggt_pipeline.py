@@ -40,6 +40,7 @@ def _peak_rss_mb() -> float:
 
 class SceneVGGTPipeline:
     def __init__(self, config: PipelineConfig, backend=None, model=None, semantic_stage=None) -> None:
+        config.geometry.validate()  # TOML / --set values are assigned field by field, unchecked
         set_thread_counts(config.threads)
         if config.geometry.backend == "vggt" or model is not None:
             import torch
@@ -61,6 +62,20 @@ class SceneVGGTPipeline:
         self._block: list[Frame] = []
         self._block_index = 0
         self._last_timestamp: int | None = None
+
+    #: What the two pose outputs mean (for output metadata and readers).
+    POSE_DESCRIPTION = {
+        "pose_raw": "backend pose, metric-scaled and aligned to the world through the shared keyframe(s); "
+                    "the map is unprojected with it",
+        "pose_smoothed": "the raw poses after CCMA per block (Hann kernel); the keyframes' smoothed poses "
+                         "anchor the next block's alignment (geometry.anchor_pose)",
+    }
+
+    @property
+    def weights_digest(self) -> str | None:
+        """sha256 of the VGGT checkpoint in use (None for the rgbd backend or an injected model)."""
+        info = getattr(self.backend, "weights_info", None)
+        return getattr(info, "sha256", None)
 
     # ------------------------------------------------------------------ Pipeline protocol
     def push(self, frame: Frame) -> BlockResult | None:
