@@ -132,3 +132,14 @@ def test_monocular_scale_chained_through_keyframes():
     s0 = backend.used[0]
     np.testing.assert_allclose(est[:, :3, 3] * s0, gt[:, :3, 3], atol=1e-6)  # float32 depth ratios
     np.testing.assert_allclose(est[:, :3, :3], gt[:, :3, :3], atol=1e-9)
+
+
+def test_list_without_usable_sensor_depth_keeps_the_sequence_scale():
+    frames = make_frames(30)
+    for f in frames[10:]:  # list 1 still has block 0's keyframe with depth; list 2 has none
+        f.depth = np.full(f.depth.shape, 50.0, np.float32)  # beyond depth_far everywhere: nothing to fit
+    backend = PlantedBackend(seed=2)
+    _, outs = run(GeometryConfig(smoothing=False), frames, backend)
+    assert [o.scale_source for o in outs] == ["sensor", "sensor", "keyframes"]
+    G = np.stack([f.gt_T_world_camera for f in frames])
+    np.testing.assert_allclose(block_poses(outs)[:, :3, 3], (np.linalg.inv(G[0]) @ G)[:, :3, 3], atol=1e-6)

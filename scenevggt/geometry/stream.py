@@ -51,6 +51,7 @@ class GeometryStream:
         self.config = config
         self.backend = backend
         self.memory: list[Keyframe] = []
+        self.last_scale = 1.0  # fallback when a list offers nothing to measure its scale on
 
     def _scale(self, frames: list[Frame], pred, masks: list[np.ndarray]) -> tuple[float, str]:
         cfg = self.config
@@ -62,13 +63,15 @@ class GeometryStream:
             refs = [d if d is not None else np.full(pred.depth[0].shape, np.nan, np.float32) for d in sensor]
             full_masks = [m & sensor_mask(r, cfg.depth_near, cfg.depth_far) for m, r in zip(masks, refs)]
             s, _ = list_scale(pred.depth, refs, full_masks)
-            return (s if np.isfinite(s) else 1.0), "sensor"
+            if np.isfinite(s) and s > 0:
+                return s, "sensor"
+            # No usable sensor pixel in the whole list: keep the sequence's scale through the keyframes.
         # Monocular: fix this list's scale against the previous list's scaled depth of the shared keyframes.
         if not self.memory:
             return 1.0, "keyframes"
         scales = [frame_scale(pred.depth[j], kf.depth, masks[j] & kf.mask) for j, kf in enumerate(self.memory)]
         good = [s for s in scales if np.isfinite(s) and s > 0]
-        return (float(np.median(good)) if good else 1.0), "keyframes"
+        return (float(np.median(good)) if good else self.last_scale), "keyframes"
 
     def process(self, block_index: int, block: list[Frame]) -> StageOutput:
         cfg = self.config
@@ -83,6 +86,7 @@ class GeometryStream:
 
         masks = [confidence_mask(c, cfg.conf_threshold, cfg.conf_drop_fraction) for c in pred.depth_conf]
         s, source = self._scale(frames, pred, masks)
+        self.last_scale = s
         depth = pred.depth * np.float32(s) if s != 1.0 else pred.depth
         E = scale_extrinsics(pred.E_camera_world, s)
         t2 = time.perf_counter()
