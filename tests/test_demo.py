@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 
-import pytest
 
 from data_schemas import topics as T
 from data_schemas.reader import McapFile

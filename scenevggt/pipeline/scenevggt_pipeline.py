@@ -94,7 +94,6 @@ class SceneVGGTPipeline:
 
     # ------------------------------------------------------------------ one block
     def _process_block(self) -> BlockResult:
-        cfg = self.config.geometry
         block, self._block = self._block, []
         t_start = time.perf_counter()
         stage = self.geometry.process(self._block_index, block)
