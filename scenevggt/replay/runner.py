@@ -175,8 +175,11 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
         pipeline = pipeline_factory(config)
     metadata = replay_metadata(config, options, input_path, file_sha256(input_path), pipeline, source)
     staging = incomplete_path(target)
+    described = getattr(pipeline, "POSE_DESCRIPTION", {})  # the file itself says which pose is which
+    channel_metadata = {topic: {"meaning": described[key]} for topic, key in
+                        ((T.POSE_RAW, "pose_raw"), (T.POSE_SMOOTHED, "pose_smoothed")) if key in described}
     writer = McapWriter(staging, metadata, metadata_name=T.REPLAY_METADATA, force=True,
-                        compression=options.compression)
+                        compression=options.compression, channel_metadata=channel_metadata)
     scene = ObjectSceneEncoder()
     copier = InputCopier(source.file, int(source.color_ns[0]), int(source.color_ns[-1])) if options.with_input else None
     before_frame = (lambda t: copier.write_until(writer, t)) if copier else None
