@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import re
 
-
 from data_schemas import topics as T
 from data_schemas.reader import McapFile
 from scenevggt.cli import main
@@ -25,6 +24,7 @@ def test_demo_end_to_end(tmp_path, capsys, assert_valid_mcap):
     sim3 = float(re.search(r"ATE \(sim3.*RMSE ([0-9.]+) m", text).group(1))
     assert se3 < 0.01 and sim3 < 0.01, text
     assert "objects:" in text and "90 frames" in text
+    assert re.search(r"\d+ free seats? of \d+ known", text) and re.search(r"(free|occupied) chair [0-9.]+ m", text), text
     # A second run refuses to overwrite without --force, and leaves the files alone.
     before = out.stat().st_mtime_ns
     assert main(["demo", "-o", str(out), "--frames", "90", "--no-progress"]) == 2
