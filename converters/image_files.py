@@ -1,9 +1,10 @@
 """Reading dataset image files: colour bytes passed through untouched, depth decoded; errors name the file.
 
 Colour images are stored in the MCAP exactly as found on disk (PNG/JPEG bytes, no re-encoding), so the
-only reason to decode them is to prove they are valid (`verify`). Depth must be decoded to convert units.
-PIL checks a PNG's structure and chunk CRCs first (cheap, and it names the problem), so OpenCV only ever
-sees structurally sound files; `cv2.imdecode` releases the GIL, so a thread pool uses every core.
+only reason to decode them is to prove they are valid (`verify`). For an ordinary PNG `png_check` proves
+that without reconstructing pixels (a third of the cost); anything it is not sure of takes the full path:
+PIL checks the structure and chunk CRCs (cheap, and it names the problem), then OpenCV decodes. Depth must
+be decoded to convert units. The work releases the GIL (inflate, CRC, `cv2.imdecode`), so threads scale.
 """
 
 from __future__ import annotations
@@ -17,6 +18,8 @@ import numpy as np
 from PIL import Image
 
 from scenevggt.errors import InputError
+
+from .png_check import png_chunks_ok, png_pixels_decode
 
 cv2.utils.logging.setLogLevel(cv2.utils.logging.LOG_LEVEL_SILENT)  # our own message says what is wrong
 
@@ -86,6 +89,10 @@ def load_color(path: Path, label: str, verify: bool) -> ColorFile:
     if not verify:
         width, height = image_size(data, label)
         return ColorFile(data, fmt, width, height)
+    if fmt == "png":
+        size = png_pixels_decode(data)
+        if size is not None:
+            return ColorFile(data, fmt, size[0], size[1])
     width, height = _check_structure(data, fmt, label)
     img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None:
@@ -103,7 +110,8 @@ def load_depth_png(path: Path, label: str) -> np.ndarray:
     fmt = image_format(data, label)
     if fmt != "png":
         raise InputError(f"{label}: depth must be a 16-bit PNG, found {fmt.upper()}")
-    _check_structure(data, fmt, label)
+    if png_chunks_ok(data) is None:  # the fast CRC walk is unsure: let PIL name the problem
+        _check_structure(data, fmt, label)
     img = cv2.imdecode(np.frombuffer(data, dtype=np.uint8), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise InputError(f"{label}: corrupt or truncated PNG (the image data does not decode)")

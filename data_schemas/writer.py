@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import json
 import os
+import zlib
 from typing import Any
 
+import mcap.writer as _mcap_writer
 from google.protobuf.message import Message
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
@@ -21,6 +23,33 @@ from .topics import spec_for
 
 _COMPRESSION = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD, "none": CompressionType.NONE}
 LIBRARY = "scenevggt"
+
+
+class _ZlibWithFastCrc:
+    """`zlib` as mcap's writer sees it, with ISA-L's CRC-32 (same values, ~5x faster: PCLMUL).
+
+    With data CRCs on, the library CRCs every chunk twice (uncompressed, and the whole data section); on
+    large images that was ~1 ms of ~10 ms per RGB-D frame. Everything else is the real zlib module.
+    """
+
+    def __init__(self, crc32) -> None:
+        self.crc32 = crc32
+
+    def __getattr__(self, name: str):
+        return getattr(zlib, name)
+
+
+def _use_fast_crc() -> None:
+    try:
+        from isal.isal_zlib import crc32
+    except ImportError:  # optional: without it the library's zlib.crc32 is used, same bytes
+        return
+    probe = b"scenevggt" * 1000
+    if getattr(_mcap_writer, "zlib", None) is zlib and crc32(probe, 7) == zlib.crc32(probe, 7):
+        _mcap_writer.zlib = _ZlibWithFastCrc(crc32)
+
+
+_use_fast_crc()
 
 
 class McapWriter:

@@ -51,7 +51,7 @@ class TumSequence:
 
 def depth_to_metres(raw: np.ndarray) -> np.ndarray:
     """TUM's x5000 integers -> float32 metres; 0 (no data) -> NaN, as REP 118 wants for float depth."""
-    depth = raw.astype(np.float32) / np.float32(DEPTH_FACTOR)
+    depth = np.divide(raw, np.float32(DEPTH_FACTOR), dtype=np.float32)  # one pass, no float copy of raw
     depth[raw == 0] = np.nan
     return depth
 
