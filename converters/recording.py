@@ -19,12 +19,13 @@ from data_schemas.json_messages import imu_message
 from data_schemas.messages import (calibration, compressed_image, depth_image_metres, depth_image_millimetres,
                                    frame_transforms, pose_in_frame)
 from data_schemas.records import CameraIntrinsics, ImuSample
-from data_schemas.writer import McapWriter
+from data_schemas.writer import McapWriter, serialized
 from scenevggt.errors import InputError
 
 from .common import progress_bar
 from .image_files import image_size, load_color, load_depth_png, read_bytes
 from .parallel import ordered_map
+from .writer_thread import WriterThread
 
 DEPTH_ENCODERS = {"32FC1": depth_image_metres, "16UC1": depth_image_millimetres}
 
@@ -131,13 +132,13 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
             if (color.width, color.height) != (width, height):
                 raise InputError(f"{src.label}: image is {color.width}x{color.height} but the sequence's colour "
                                  f"images are {width}x{height} ({first.label})")
-            return compressed_image(t, TOP.CAMERA_FRAME, color.data, color.fmt)
+            return serialized(compressed_image(t, TOP.CAMERA_FRAME, color.data, color.fmt))
         raw = load_depth_png(src.path, src.label)
         if (raw.shape[1], raw.shape[0]) != (width, height):
             partner = f"its colour image {src.color_label}" if src.color_label else "the colour images"
             raise InputError(f"{src.label}: depth image is {raw.shape[1]}x{raw.shape[0]} but {partner} "
                              f"{'is' if src.color_label else 'are'} {width}x{height}")
-        return encode_depth(t, plan.depth_frame_id, plan.depth_convert(raw))
+        return serialized(encode_depth(t, plan.depth_frame_id, plan.depth_convert(raw)))
 
     image_events = [e for e in events if e[3] in ("color", "depth")]
     channel_metadata = {TOP.DEPTH_IMAGE: dict(plan.depth_channel_metadata)} if plan.depth else {}
@@ -150,23 +151,24 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
                 writer.write(TOP.DEPTH_CALIBRATION, calibration(t0, plan.depth_frame_id, depth_intr), t0)
             images = ordered_map(load, image_events, workers=workers)
             try:
-                for t, _, _, kind, src in events:
-                    if kind == "color":
-                        writer.write(TOP.COLOR_IMAGE, next(images), t)
-                        stats.color += 1
-                        bar.update(1)
-                    elif kind == "depth":
-                        writer.write(TOP.DEPTH_IMAGE, next(images), t)
-                        stats.depth += 1
-                    elif kind == "tf":
-                        writer.write(TOP.GT_TF, frame_transforms(t, TOP.WORLD_FRAME, TOP.GT_CAMERA_FRAME,
-                                                                 src.T_world_camera), t)
-                    elif kind == "pose":
-                        writer.write(TOP.GT_POSE, pose_in_frame(t, TOP.WORLD_FRAME, src.T_world_camera), t)
-                        stats.poses += 1
-                    else:
-                        writer.write(TOP.IMU, imu_message(src), t)
-                        stats.imu += 1
+                with WriterThread(writer) as out:
+                    for t, _, _, kind, src in events:
+                        if kind == "color":
+                            out.write(TOP.COLOR_IMAGE, next(images), t)
+                            stats.color += 1
+                            bar.update(1)
+                        elif kind == "depth":
+                            out.write(TOP.DEPTH_IMAGE, next(images), t)
+                            stats.depth += 1
+                        elif kind == "tf":
+                            out.write(TOP.GT_TF, frame_transforms(t, TOP.WORLD_FRAME, TOP.GT_CAMERA_FRAME,
+                                                                  src.T_world_camera), t)
+                        elif kind == "pose":
+                            out.write(TOP.GT_POSE, pose_in_frame(t, TOP.WORLD_FRAME, src.T_world_camera), t)
+                            stats.poses += 1
+                        else:
+                            out.write(TOP.IMU, imu_message(src), t)
+                            stats.imu += 1
             finally:
                 images.close()  # stop the reader threads before the writer commits or aborts
     finally:

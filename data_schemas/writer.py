@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import os
 import zlib
+from dataclasses import dataclass
 from typing import Any
 
 import mcap.writer as _mcap_writer
@@ -50,6 +51,19 @@ def _use_fast_crc() -> None:
 
 
 _use_fast_crc()
+
+
+@dataclass(frozen=True)
+class SerializedMessage:
+    """A protobuf message already serialized (deterministic=True) by `serialized(msg)`, e.g. on a worker thread,
+    so the single writer thread does not spend its time copying large images (same bytes as the message)."""
+
+    pb_class: type
+    data: bytes
+
+
+def serialized(message: Message) -> SerializedMessage:
+    return SerializedMessage(type(message), message.SerializeToString(deterministic=True))
 
 
 class McapWriter:
@@ -119,10 +133,13 @@ class McapWriter:
             self._sequence[topic] = 0
         return self._channels[topic]
 
-    def write(self, topic: str, message: Message | dict[str, Any], log_time_ns: int,
+    def write(self, topic: str, message: Message | SerializedMessage | dict[str, Any], log_time_ns: int,
               publish_time_ns: int | None = None) -> None:
         """`log_time_ns` is the data time (capture time of the frame the message belongs to)."""
-        if isinstance(message, Message):
+        if isinstance(message, SerializedMessage):
+            channel = self._channel_id(topic, message.pb_class)
+            data = message.data
+        elif isinstance(message, Message):
             channel = self._channel_id(topic, type(message))
             data = message.SerializeToString(deterministic=True)
         else:
