@@ -5,6 +5,9 @@ holes, 100 Hz ground truth) in a temp dir, then in the same run times `cp -r` of
 with and without `--no-verify`, and `--no-verify` with each chunk compression (lz4 / none / zstd).
 Everything reads from the page cache and writes into it (no fsync), for cp and for us alike.
 Targets: --no-verify at >= 0.5x the copy speed; verify >= 150 frames/s on 2 cores.
+Two "floor" rows read and decode exactly what the converter must (depth PNG -> metres; with verify also the
+colour proof) on the same threads, writing nothing: no conversion can beat them, so they show how much of
+the target is reachable at all on this machine.
 
     python benchmarks/convert_speed.py --frames 300 --json out.json
 """
@@ -28,8 +31,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from converters.parallel import default_workers  # noqa: E402
-from converters.tum.convert import TumOptions, convert_tum  # noqa: E402
+from converters.image_files import load_color, load_depth_png  # noqa: E402
+from converters.parallel import default_workers, ordered_map  # noqa: E402
+from converters.tum.convert import TumOptions, convert_tum, depth_to_metres  # noqa: E402
 
 T0 = 1_305_031_102.0  # a fr1-like epoch
 
@@ -111,6 +115,25 @@ def time_convert(src: Path, out: Path, *, verify: bool, compression: str,
     return elapsed, cpu, size
 
 
+def time_decode_floor(src: Path, *, verify: bool, workers: int | None) -> tuple[float, float]:
+    """(wall seconds, CPU seconds) of only the reading and decoding a conversion cannot skip."""
+    jobs = [("depth", p) for p in sorted((src / "depth").glob("*.png"))]
+    if verify:
+        jobs += [("color", p) for p in sorted((src / "rgb").glob("*.png"))]
+
+    def work(job: tuple[str, Path]) -> int:
+        kind, path = job
+        if kind == "color":
+            return load_color(path, str(path), True).width
+        return int(depth_to_metres(load_depth_png(path, str(path))).shape[0])
+
+    cpu = _cpu(resource.RUSAGE_SELF)
+    start = time.perf_counter()
+    for _ in ordered_map(work, jobs, workers=workers):
+        pass
+    return time.perf_counter() - start, _cpu(resource.RUSAGE_SELF) - cpu
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300, help="frames to generate (>= 300 for the targets)")
@@ -142,6 +165,15 @@ def main(argv: list[str] | None = None) -> int:
                          "frames_per_s_if_cores_idle": args.frames / cpu * min(workers, 2),
                          "frames_per_s": args.frames / elapsed, "input_MB_per_s": input_bytes / elapsed / 1e6,
                          "speed_vs_copy": copy_s / elapsed})
+        for verify in (False, True):
+            runs = [time_decode_floor(src, verify=verify, workers=args.workers) for _ in range(args.repeat)]
+            elapsed, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+            rows.append({"mode": "floor: decode only" + (" +verify" if verify else ""), "compression": "-",
+                         "seconds": elapsed, "output_bytes": 0, "cpu_seconds": cpu,
+                         "cpu_ms_per_frame": cpu / args.frames * 1e3,
+                         "frames_per_s_if_cores_idle": args.frames / cpu * min(workers, 2),
+                         "frames_per_s": args.frames / elapsed, "input_MB_per_s": input_bytes / elapsed / 1e6,
+                         "speed_vs_copy": copy_s / elapsed})
 
     result = {
         "frames": args.frames, "input_bytes": input_bytes, "copy_seconds": copy_s, "copy_cpu_seconds": copy_cpu,
@@ -162,7 +194,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'cp -r':<28}{copy_s:>9.3f}{args.frames / copy_s:>10.1f}{input_bytes / copy_s / 1e6:>9.1f}{1.0:>8.2f}"
           f"{input_bytes / 1e6:>11.1f}{copy_cpu / args.frames * 1e3:>14.2f}")
     for r in rows:
-        name = f"convert {r['mode']} {r['compression']}"
+        name = r["mode"] if r["mode"].startswith("floor") else f"convert {r['mode']} {r['compression']}"
         print(f"{name:<28}{r['seconds']:>9.3f}{r['frames_per_s']:>10.1f}{r['input_MB_per_s']:>9.1f}"
               f"{r['speed_vs_copy']:>8.2f}{r['output_bytes'] / 1e6:>11.1f}{r['cpu_ms_per_frame']:>14.2f}")
     print("(wall times depend on what else runs: compare rows of one run; CPU ms/frame is load-independent-ish)")

@@ -13,21 +13,24 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
+from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 
 from data_schemas import topics as TOP
 from data_schemas.json_messages import imu_message
-from data_schemas.messages import (calibration, compressed_image, depth_image_metres, depth_image_millimetres,
-                                   frame_transforms, pose_in_frame)
+from data_schemas.messages import (DEPTH_METRES, DEPTH_MILLIMETRES, calibration, compressed_image_serialized,
+                                   frame_transforms, pose_in_frame, raw_image_serialized)
 from data_schemas.records import CameraIntrinsics, ImuSample
-from data_schemas.writer import McapWriter, serialized
+from data_schemas.writer import McapWriter, SerializedMessage
 from scenevggt.errors import InputError
 
+from .allocator import reuse_large_buffers
 from .common import progress_bar
 from .image_files import image_size, load_color, load_depth_png, read_bytes
 from .parallel import ordered_map
 from .writer_thread import WriterThread
 
-DEPTH_ENCODERS = {"32FC1": depth_image_metres, "16UC1": depth_image_millimetres}
+DEPTH_ENCODERS = {"32FC1": (DEPTH_METRES, np.float32), "16UC1": (DEPTH_MILLIMETRES, np.uint16)}
 
 # Order of messages that share a log time: calibration and transforms before the data that uses them.
 _RANK_CALIBRATION, _RANK_TF, _RANK_POSE, _RANK_IMU, _RANK_DEPTH, _RANK_COLOR = range(6)
@@ -102,6 +105,7 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
         raise InputError("the sequence has no colour frames")
     if plan.depth_encoding not in DEPTH_ENCODERS:
         raise ValueError(f"depth encoding must be one of {sorted(DEPTH_ENCODERS)}")
+    reuse_large_buffers()
     stats = WriteStats()
     first = plan.color[0]
     width, height = image_size(read_bytes(first.path, first.label), first.label)
@@ -123,7 +127,7 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
     events.sort(key=lambda e: (e[0], e[1], e[2]))
     t0 = events[0][0]
     stats.first_ns, stats.last_ns = t0, events[-1][0]
-    encode_depth = DEPTH_ENCODERS[plan.depth_encoding]
+    depth_encoding, depth_dtype = DEPTH_ENCODERS[plan.depth_encoding]
 
     def load(event: tuple) -> object:
         t, _, _, kind, src = event
@@ -132,13 +136,16 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
             if (color.width, color.height) != (width, height):
                 raise InputError(f"{src.label}: image is {color.width}x{color.height} but the sequence's colour "
                                  f"images are {width}x{height} ({first.label})")
-            return serialized(compressed_image(t, TOP.CAMERA_FRAME, color.data, color.fmt))
+            # serialized here, on a decode thread, so the writer thread only writes
+            return SerializedMessage(CompressedImage, compressed_image_serialized(t, TOP.CAMERA_FRAME, color.data,
+                                                                                  color.fmt))
         raw = load_depth_png(src.path, src.label)
         if (raw.shape[1], raw.shape[0]) != (width, height):
             partner = f"its colour image {src.color_label}" if src.color_label else "the colour images"
             raise InputError(f"{src.label}: depth image is {raw.shape[1]}x{raw.shape[0]} but {partner} "
                              f"{'is' if src.color_label else 'are'} {width}x{height}")
-        return serialized(encode_depth(t, plan.depth_frame_id, plan.depth_convert(raw)))
+        depth = np.asarray(plan.depth_convert(raw), dtype=depth_dtype)
+        return SerializedMessage(RawImage, raw_image_serialized(t, plan.depth_frame_id, depth, depth_encoding))
 
     image_events = [e for e in events if e[3] in ("color", "depth")]
     channel_metadata = {TOP.DEPTH_IMAGE: dict(plan.depth_channel_metadata)} if plan.depth else {}

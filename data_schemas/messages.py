@@ -47,17 +47,71 @@ def image_format_of(data: bytes) -> str:
     raise ContractError("colour image bytes are neither PNG nor JPEG")
 
 
-def raw_image(timestamp_ns: int, frame_id: str, array: np.ndarray, encoding: str) -> RawImage:
+def _raw_image_parts(timestamp_ns: int, frame_id: str, array: np.ndarray, encoding: str) -> tuple[RawImage, np.ndarray]:
+    """The RawImage without its data, and the checked little-endian C-contiguous pixel array."""
     arr = np.ascontiguousarray(array)
     expected = {DEPTH_METRES: np.float32, DEPTH_MILLIMETRES: np.uint16, INSTANCE_ENCODING: np.uint16,
                 CONFIDENCE_ENCODING: np.uint8}[encoding]
     if arr.dtype != expected or arr.ndim != 2:
         raise ContractError(f"{encoding} image needs a 2-D {np.dtype(expected).name} array, got {arr.dtype} {arr.shape}")
-    arr = arr.astype(arr.dtype.newbyteorder("<"), copy=False)
+    arr = np.ascontiguousarray(arr.astype(arr.dtype.newbyteorder("<"), copy=False))
     msg = RawImage(frame_id=frame_id, width=arr.shape[1], height=arr.shape[0], encoding=encoding,
-                   step=arr.shape[1] * arr.itemsize, data=arr.tobytes())
+                   step=arr.shape[1] * arr.itemsize)
     msg.timestamp.FromNanoseconds(timestamp_ns)
+    return msg, arr
+
+
+def raw_image(timestamp_ns: int, frame_id: str, array: np.ndarray, encoding: str) -> RawImage:
+    msg, arr = _raw_image_parts(timestamp_ns, frame_id, array, encoding)
+    msg.data = arr.tobytes()
     return msg
+
+
+def _varint(value: int) -> bytes:
+    out = bytearray()
+    while value > 0x7F:
+        out.append(0x80 | (value & 0x7F))
+        value >>= 7
+    out.append(value)
+    return bytes(out)
+
+
+def serialized_with_bytes_field(message, field: str, payload) -> bytes:
+    """`message.SerializeToString(deterministic=True)` with the (unset) bytes `field` = `payload`, copying the
+    payload once instead of three times (into bytes, into the message, out of it): those copies hold the GIL
+    and were a large part of a converter's serial time. Deterministic serialization writes fields in
+    field-number order, so the payload goes between the fields numbered below and above it (tested equal)."""
+    number = message.DESCRIPTOR.fields_by_name[field].number
+    cls = type(message)
+    low, high = cls(), cls()
+    for fd, value in message.ListFields():
+        target = low if fd.number < number else high
+        repeated = fd.is_repeated if hasattr(fd, "is_repeated") else fd.label == fd.LABEL_REPEATED
+        if repeated:
+            getattr(target, fd.name).extend(value)
+        elif fd.message_type is not None:
+            getattr(target, fd.name).CopyFrom(value)
+        else:
+            setattr(target, fd.name, value)
+    view = memoryview(payload)
+    if not view.nbytes:  # proto3 leaves an empty bytes field out
+        return low.SerializeToString(deterministic=True) + high.SerializeToString(deterministic=True)
+    view = view.cast("B")  # C-contiguous (numpy arrays come from _raw_image_parts)
+    return b"".join([low.SerializeToString(deterministic=True), _varint(number << 3 | 2), _varint(view.nbytes), view,
+                     high.SerializeToString(deterministic=True)])
+
+
+def raw_image_serialized(timestamp_ns: int, frame_id: str, array: np.ndarray, encoding: str) -> bytes:
+    """`raw_image(...).SerializeToString(deterministic=True)`, the pixels copied once."""
+    msg, arr = _raw_image_parts(timestamp_ns, frame_id, array, encoding)
+    return serialized_with_bytes_field(msg, "data", arr)
+
+
+def compressed_image_serialized(timestamp_ns: int, frame_id: str, data: bytes, fmt: str) -> bytes:
+    """`compressed_image(...).SerializeToString(deterministic=True)`, the image bytes copied once."""
+    msg = CompressedImage(frame_id=frame_id, format=fmt)
+    msg.timestamp.FromNanoseconds(timestamp_ns)
+    return serialized_with_bytes_field(msg, "data", data)
 
 
 def depth_image_metres(timestamp_ns: int, frame_id: str, depth_m: np.ndarray) -> RawImage:
