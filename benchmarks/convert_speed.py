@@ -115,6 +115,22 @@ def time_convert(src: Path, out: Path, *, verify: bool, compression: str,
     return elapsed, cpu, size
 
 
+def time_cli(src: Path, out: Path, *, verify: bool) -> tuple[float, float, int]:
+    """(wall, CPU, output bytes) of `scenevggt convert tum` in a fresh process: includes start-up and imports."""
+    if out.exists():
+        out.unlink()
+    argv = [sys.executable, "-m", "scenevggt.cli", "convert", "tum", str(src), "-o", str(out)]
+    cpu = _cpu(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    subprocess.run(argv + ([] if verify else ["--no-verify"]), check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, cwd=Path(__file__).resolve().parents[1])
+    elapsed = time.perf_counter() - start
+    cpu = _cpu(resource.RUSAGE_CHILDREN) - cpu
+    size = out.stat().st_size
+    out.unlink()
+    return elapsed, cpu, size
+
+
 def time_decode_floor(src: Path, *, verify: bool, workers: int | None) -> tuple[float, float]:
     """(wall seconds, CPU seconds) of only the reading and decoding a conversion cannot skip."""
     jobs = [("depth", p) for p in sorted((src / "depth").glob("*.png"))]
@@ -165,6 +181,15 @@ def main(argv: list[str] | None = None) -> int:
                          "frames_per_s_if_cores_idle": args.frames / cpu * min(workers, 2),
                          "frames_per_s": args.frames / elapsed, "input_MB_per_s": input_bytes / elapsed / 1e6,
                          "speed_vs_copy": copy_s / elapsed})
+        for verify in (True, False):
+            runs = [time_cli(src, tmp / "cli.mcap", verify=verify) for _ in range(args.repeat)]
+            elapsed, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+            rows.append({"mode": "CLI " + ("verify" if verify else "--no-verify") + " lz4 (new process)",
+                         "compression": "lz4", "seconds": elapsed, "output_bytes": runs[0][2], "cpu_seconds": cpu,
+                         "cpu_ms_per_frame": cpu / args.frames * 1e3,
+                         "frames_per_s_if_cores_idle": args.frames / cpu * min(workers, 2),
+                         "frames_per_s": args.frames / elapsed, "input_MB_per_s": input_bytes / elapsed / 1e6,
+                         "speed_vs_copy": copy_s / elapsed})
         for verify in (False, True):
             runs = [time_decode_floor(src, verify=verify, workers=args.workers) for _ in range(args.repeat)]
             elapsed, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
@@ -189,15 +214,16 @@ def main(argv: list[str] | None = None) -> int:
     }
     print(f"{args.frames} frames, {input_bytes / 1e6:.1f} MB input, {workers} workers, "
           f"{result['cpus_usable']} usable cores, load average {result['load_average'][0]:.1f}")
-    print(f"{'operation':<28}{'seconds':>9}{'frames/s':>10}{'MB/s in':>9}{'x copy':>8}{'output MB':>11}"
+    print(f"{'operation':<36}{'seconds':>9}{'frames/s':>10}{'MB/s in':>9}{'x copy':>8}{'output MB':>11}"
           f"{'CPU ms/frame':>14}")
-    print(f"{'cp -r':<28}{copy_s:>9.3f}{args.frames / copy_s:>10.1f}{input_bytes / copy_s / 1e6:>9.1f}{1.0:>8.2f}"
+    print(f"{'cp -r':<36}{copy_s:>9.3f}{args.frames / copy_s:>10.1f}{input_bytes / copy_s / 1e6:>9.1f}{1.0:>8.2f}"
           f"{input_bytes / 1e6:>11.1f}{copy_cpu / args.frames * 1e3:>14.2f}")
     for r in rows:
-        name = r["mode"] if r["mode"].startswith("floor") else f"convert {r['mode']} {r['compression']}"
-        print(f"{name:<28}{r['seconds']:>9.3f}{r['frames_per_s']:>10.1f}{r['input_MB_per_s']:>9.1f}"
+        name = r["mode"] if r["mode"].startswith(("floor", "CLI")) else f"convert {r['mode']} {r['compression']}"
+        print(f"{name:<36}{r['seconds']:>9.3f}{r['frames_per_s']:>10.1f}{r['input_MB_per_s']:>9.1f}"
               f"{r['speed_vs_copy']:>8.2f}{r['output_bytes'] / 1e6:>11.1f}{r['cpu_ms_per_frame']:>14.2f}")
-    print("(wall times depend on what else runs: compare rows of one run; CPU ms/frame is load-independent-ish)")
+    print("(wall times depend on what else runs: compare rows of one run; CPU ms/frame is load-independent-ish;\n"
+          " CLI rows include interpreter start-up and imports, ~0.4 s; floor rows write nothing)")
     print("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in result["targets"].items()))
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
