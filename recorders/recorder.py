@@ -20,10 +20,10 @@ from typing import Callable
 from data_schemas.errors import ScenevggtError
 
 from .calibration import Calibration, CalibrationFile, guessed
-from .encoding import ColorCodec, EncodedFrame, encode_frame
+from .encoding import ColorCodec, encode_frame
 from .errors import SourceError
 from .frames import CapturedFrame, SourceInfo
-from .session import DEFAULT_FLUSH_INTERVAL_S, SessionWriter, partial_path_for, stats_metadata
+from .session import DEFAULT_FLUSH_INTERVAL_S, SessionWriter, stats_metadata
 from .source import Source
 from .status import StatusLine, human_bytes
 

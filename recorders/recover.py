@@ -181,7 +181,7 @@ def recover(broken: str | os.PathLike, fixed: str | os.PathLike, *, force: bool 
                 if isinstance(record, Chunk):
                     try:
                         inner = breakup_chunk(record, validate_crc=True)
-                    except (McapError, struct.error, ValueError, EOFError, RuntimeError, UnicodeDecodeError) as exc:
+                    except (McapError, struct.error, ValueError, EOFError, RuntimeError, UnicodeDecodeError):
                         report.chunks_discarded += 1
                         damaged_bytes += len(record.data)
                         continue

@@ -9,7 +9,7 @@ import pytest
 
 from replay_testkit import PLANTED_OFFSET, make_input, replay_to
 from scenevggt.cli import main
-from scenevggt.eval import Trajectory, compute_ate, compute_rpe, umeyama
+from scenevggt.eval import compute_ate, compute_rpe, umeyama
 from scenevggt.eval.trajectory_io import read_tum, write_tum
 from scenevggt.errors import InputError
 
@@ -153,7 +153,6 @@ def test_object_metrics_count_misses_hallucinations_and_switches():
     def o(oid, cls, pos, state="RECENT"):
         return ObjectState(oid, cls, state, 0.9, pos, pos, pos, 0, 0)
 
-    s = 1_000_000_000
     gt = ObjectTimelines(objects=[(10, [o(1, "chair", (0, 0, 0)), o(2, "person", (3, 0, 0))]),
                                   (20, [o(1, "chair", (0, 0, 0)), o(2, "person", (3, 0, 0))])],
                          events=[ChangeEvent(10, 1, "chair", "appeared"), ChangeEvent(20, 2, "person", "removed")])

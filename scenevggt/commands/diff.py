@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 
 HELP = "compare two replay outputs channel by channel (exit 0 within tolerance, 1 otherwise)"
 
