@@ -141,3 +141,19 @@ def test_short_stream_is_one_partial_block(synth_frames):
     result = pipeline.finish()
     assert result is not None and len(result.frames) == 4 and result.block_index == 0
     assert pipeline.finish() is None
+
+
+def test_rgbd_tracks_through_a_fast_turn():
+    """The 100-frame story turns at ~150 deg/s (5 deg a frame at 30 Hz) around frames 25-40.
+
+    The first frames of a block follow a keyframe that is not their neighbour; without a velocity from the
+    previous list their guess starts degrees off and odometry settled in a false minimum (pose jumps ~0.2-0.6 m).
+    """
+    frames = synthetic_frames(SynthConfig(width=320, height=240, frames=100), 20, 40)
+    pipeline = build_pipeline(PipelineConfig())
+    results = run(pipeline, frames)
+    gt = np.array([f.gt_T_world_camera for f in frames])
+    turned = np.degrees(np.arccos(np.clip((np.trace(gt[0, :3, :3].T @ gt[-1, :3, :3]) - 1) / 2, -1, 1)))
+    assert turned > 45  # a real turn, not a walk
+    assert ate(positions(results), gt[:, :3, 3]) < 0.02
+    assert results[-1].diagnostics["geometry.odometry_failures"] == 0

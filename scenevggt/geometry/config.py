@@ -64,7 +64,10 @@ class GeometryConfig:
     rgbd_iterations: tuple[int, ...] = (30, 20, 10, 5)  # per pyramid level, coarse to fine (Open3D order);
     # 4 levels (coarsest 40 px wide at 320) converge from a constant-velocity guess at turns up to ~170 deg/s
     rgbd_keyframe_interval: int = 10  # frames registered against one anchor before it is renewed
-    rgbd_min_fitness: float = 0.3  # below this inlier fraction the anchor is renewed and the frame re-registered
+    rgbd_min_fitness: float = 0.3  # below this inlier fraction a registration counts as failed
+    # Below this fitness against the anchor (fast turns) the frame is also registered against the frame just
+    # before it (the better of the two is kept) and becomes the anchor: far anchors give false minima.
+    rgbd_renew_fitness: float = 0.6
     rgbd_depth_max: float = 6.0  # metres used by odometry
 
     # vggt backend
@@ -98,6 +101,8 @@ class GeometryConfig:
             problems.append("voxel_size must be > 0 and map_stride >= 1")
         if self.rgbd_width < 0 or not self.rgbd_iterations or min(self.rgbd_iterations) < 1:
             problems.append("rgbd_width must be >= 0 and rgbd_iterations positive")
+        if not 0 <= self.rgbd_min_fitness <= 1 or not 0 <= self.rgbd_renew_fitness <= 1:
+            problems.append("rgbd_min_fitness and rgbd_renew_fitness must be in [0, 1]")
         if self.rgbd_keyframe_interval < 1:
             problems.append("rgbd_keyframe_interval must be >= 1")
         if problems:
