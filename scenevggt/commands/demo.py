@@ -45,6 +45,7 @@ def _device(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    import os
     import shutil
     import tempfile
     import time
@@ -76,6 +77,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         temp = Path(tempfile.mkdtemp(prefix="scenevggt-demo-"))
         output, scene = temp / "demo.mcap", temp / "demo.input.mcap"
+    if args.no_progress:  # the converters' progress bars listen to this switch
+        os.environ["SCENEVGGT_NO_PROGRESS"] = "1"
     try:
         t0 = time.perf_counter()
         generate_synthetic_mcap(scene, synth, force=True)
