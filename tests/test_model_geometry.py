@@ -76,7 +76,7 @@ def test_preprocess_crop_and_pad_geometry():
 
 
 def test_bicubic_resize_matches_pil():
-    image_mod = pytest.importorskip("PIL.Image")
+    import PIL.Image as image_mod  # pillow is a core dependency: this check always runs
     rng = np.random.default_rng(1)
     for h, w, nh, nw in [(480, 640, 392, 518), (123, 77, 300, 518), (1000, 1500, 350, 518)]:
         img = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
