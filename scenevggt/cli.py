@@ -11,7 +11,6 @@ import importlib
 import sys
 
 from scenevggt import __version__
-from scenevggt.cli_support import module_exists
 from scenevggt.errors import ScenevggtError
 
 DESCRIPTION = ("Record, convert and deterministically replay RGB(-D) sessions as MCAP, and run SceneVGGT "
@@ -21,19 +20,12 @@ COMMANDS = ["demo", "synth", "convert", "info", "replay", "diff", "eval", "regre
             "recover", "live"]
 
 
-def _available_commands():
-    for name in COMMANDS:
-        module_name = f"scenevggt.commands.{name}"
-        if module_exists(module_name):
-            yield name, module_name
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="scenevggt", description=DESCRIPTION)
     parser.add_argument("--version", action="version", version=f"scenevggt {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, module_name in _available_commands():
-        module = importlib.import_module(module_name)
+    for name in COMMANDS:
+        module = importlib.import_module(f"scenevggt.commands.{name}")
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)

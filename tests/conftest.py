@@ -8,6 +8,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+import torch
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -39,10 +40,4 @@ def assert_valid_mcap():
 
     return check
 
-
-try:
-    import torch
-
-    torch.set_num_threads(1)
-except ImportError:  # pragma: no cover - torch is a core dependency
-    pass
+torch.set_num_threads(1)  # two test workers share the CI machine's two cores

@@ -1,4 +1,4 @@
-"""The console script: `scenevggt --help` lists every subcommand module that exists, and stays light."""
+"""The console script: `scenevggt --help` lists every subcommand, and `convert --help` every format."""
 
 from __future__ import annotations
 
@@ -6,24 +6,23 @@ import subprocess
 import sys
 
 from scenevggt.cli import COMMANDS
-from scenevggt.cli_support import module_exists
+from scenevggt.commands.convert import FORMATS
 
 
-def test_help_lists_the_subcommands_present():
+def _listed(help_text: str) -> set[str]:
+    return {line.split()[0] for line in help_text.splitlines() if line.startswith("    ") and line.split()}
+
+
+def test_help_lists_every_subcommand():
     result = subprocess.run([sys.executable, "-m", "scenevggt", "--help"], capture_output=True, text=True)
     assert result.returncode == 0
-    present = [name for name in COMMANDS if module_exists(f"scenevggt.commands.{name}")]
-    assert {"convert", "info"} <= set(present)
-    listed = {line.split()[0] for line in result.stdout.splitlines() if line.startswith("    ") and line.split()}
-    assert set(present) <= listed, result.stdout
-    absent = [name for name in COMMANDS if name not in present]
-    assert not (set(absent) & listed)
+    assert set(COMMANDS) <= _listed(result.stdout), result.stdout
 
 
 def test_convert_help_lists_the_formats_present():
     result = subprocess.run([sys.executable, "-m", "scenevggt", "convert", "--help"], capture_output=True, text=True)
     assert result.returncode == 0
-    assert "tum" in result.stdout and "7scenes" in result.stdout
+    assert set(FORMATS) <= _listed(result.stdout), result.stdout
     tum = subprocess.run([sys.executable, "-m", "scenevggt", "convert", "tum", "--help"], capture_output=True,
                          text=True)
     for flag in ("--max-dt", "--drop-unpaired", "--camera", "--no-verify", "--force", "--compression"):

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import importlib
 
-from scenevggt.cli_support import module_exists
-
 HELP = "convert a dataset (TUM RGB-D, 7-Scenes, Stray Scanner, Record3D, ROS bag) to MCAP"
 
 FORMATS = {
@@ -21,8 +19,6 @@ FORMATS = {
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     sub = parser.add_subparsers(dest="format", metavar="FORMAT", required=True)
     for name, module_name in FORMATS.items():
-        if not module_exists(module_name):
-            continue
         module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         # a format may declare OUTPUT_OPTIONAL (rosbag: `--list` needs no output) and then checks -o itself
