@@ -11,6 +11,8 @@ from decimal import Decimal, InvalidOperation
 
 import numpy as np
 
+from converters.common import ConversionReport
+from data_schemas import metadata as M
 from data_schemas import topics as T
 from data_schemas.json_messages import imu_message
 from data_schemas.messages import (CONFIDENCE_ENCODING, calibration, compressed_image, depth_image_metres,
@@ -88,3 +90,20 @@ class PhoneCaptureWriter:
 
     def imu(self, sample: ImuSample) -> None:
         self.writer.write(T.IMU, imu_message(sample), sample.timestamp_ns)
+
+
+def finish_phone_report(report: ConversionReport, mcap: McapWriter, stamps: list[int], *, depth_frames: int,
+                        confidence_frames: int, notes: list[str], depth_note: str) -> None:
+    """The end of a phone conversion: counts and data span into the report, frame counts and notes into the
+    recording metadata (the caller has already recorded its own drops, e.g. frames without depth)."""
+    frames = len(stamps)
+    report.frames, report.pairs = frames, depth_frames
+    report.duration_s = (stamps[-1] - stamps[0]) / 1e9 if frames > 1 else 0.0
+    if confidence_frames < depth_frames:
+        report.dropped["depth frames without confidence"] = depth_frames - confidence_frames
+    if depth_frames:
+        notes.append(f"depth: {depth_note}")
+        notes.append(f"confidence: {CONFIDENCE_NOTE}")
+    report.notes = notes
+    mcap.metadata.update({M.COLOR_FRAMES: str(frames), M.DEPTH_FRAMES: str(depth_frames),
+                          M.PAIRED_FRAMES: str(depth_frames), M.NOTES: "; ".join(notes)})

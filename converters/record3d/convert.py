@@ -13,7 +13,7 @@ import numpy as np
 
 from converters.common import CONVERTER_VERSION, ConversionReport, progress
 from converters.phone_common import (CLOCK_NOTE, CONFIDENCE_NOTE, POSE_NOTE, PhoneCaptureWriter, arkit_to_opencv,
-                                     depth_mapping_note, seconds_to_ns)
+                                     depth_mapping_note, finish_phone_report, seconds_to_ns)
 from data_schemas import CONTRACT_VERSION
 from data_schemas import metadata as M
 from data_schemas import topics as T
@@ -124,18 +124,10 @@ def convert_record3d(source: str | Path, output: str | Path, *, force: bool = Fa
                     if not np.all(np.isfinite(m.poses[index])) or abs(np.linalg.norm(q) - 1.0) > 0.01:
                         raise InputError(f"{src}: metadata poses[{index}] is not a unit quaternion + translation")
                     writer.pose(t, arkit_to_opencv(pose_matrix(tr, q)))
-            report.frames, report.pairs = n, depth_frames
-            report.duration_s = (stamps[-1] - stamps[0]) / 1e9 if n > 1 else 0.0
             if depth_frames < n:
                 report.dropped["frames without depth"] = n - depth_frames
-            if confidence_frames < depth_frames:
-                report.dropped["depth frames without confidence"] = depth_frames - confidence_frames
-            if depth_frames:
-                notes.append(f"depth: {depth_mapping_note(color_intr, depth_intr)}")
-                notes.append(f"confidence: {CONFIDENCE_NOTE}")
-            report.notes = notes
-            mcap.metadata.update({M.COLOR_FRAMES: str(n), M.DEPTH_FRAMES: str(depth_frames),
-                                  M.PAIRED_FRAMES: str(depth_frames), M.NOTES: "; ".join(notes)})
+            finish_phone_report(report, mcap, stamps, depth_frames=depth_frames, confidence_frames=confidence_frames,
+                                notes=notes, depth_note=depth_mapping_note(color_intr, depth_intr))
     finally:
         archive.close()
     return report.finish()

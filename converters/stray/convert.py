@@ -15,7 +15,7 @@ import numpy as np
 
 from converters.common import CONVERTER_VERSION, ConversionReport, progress
 from converters.phone_common import (CLOCK_NOTE, CONFIDENCE_NOTE, POSE_NOTE, PhoneCaptureWriter, arkit_to_opencv,
-                                     depth_mapping_note)
+                                     depth_mapping_note, finish_phone_report)
 from data_schemas import CONTRACT_VERSION
 from data_schemas import metadata as M
 from data_schemas import topics as T
@@ -126,18 +126,10 @@ def convert_stray(source: str | Path, output: str | Path, *, force: bool = False
                 for sample in imu.samples[counts.imu:]:
                     writer.imu(sample)
             stamps = _frame_stamps(odo, video.fps)[:decoded]
-            report.frames, report.pairs = decoded, depth_frames
-            report.duration_s = (stamps[-1] - stamps[0]) / 1e9 if decoded > 1 else 0.0
             if depth_frames and depth_frames < decoded and kind != D.PACKED_RGB:
                 report.dropped["frames without depth (no sceneDepth)"] = decoded - depth_frames
-            if depth_frames and confidence_frames < depth_frames:
-                report.dropped["depth frames without confidence"] = depth_frames - confidence_frames
-            if depth_frames:
-                notes.append(f"depth: {counts.depth_note}")
-                notes.append(f"confidence: {CONFIDENCE_NOTE}")
-            report.notes = notes
-            mcap.metadata.update({M.COLOR_FRAMES: str(decoded), M.DEPTH_FRAMES: str(depth_frames),
-                                  M.PAIRED_FRAMES: str(depth_frames), M.NOTES: "; ".join(notes)})
+            finish_phone_report(report, mcap, stamps, depth_frames=depth_frames, confidence_frames=confidence_frames,
+                                notes=notes, depth_note=counts.depth_note)
     finally:
         video.close()
     return report.finish()
