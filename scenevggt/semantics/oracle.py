@@ -8,8 +8,6 @@ with frame 0's depth and projecting it into every list frame; a point hidden beh
 
 from __future__ import annotations
 
-from typing import Iterable, Iterator
-
 import cv2
 import numpy as np
 
@@ -69,17 +67,3 @@ def oracle_block(block_index: int, frames: list[Frame], num_keyframes: int) -> B
     return BlockGeometry(block_index, list(frames), num_keyframes, poses, poses.copy(), depth, conf, intr,
                          reprojection_tracker(depth, poses, intr))
 
-
-def oracle_blocks(frames: Iterable[Frame], block_size: int = 10, keyframes: int = 1) -> Iterator[BlockGeometry]:
-    """Blocks of `block_size` frames, each list led by the previous list's last `keyframes` frames."""
-    carried: list[Frame] = []
-    block: list[Frame] = []
-    index = 0
-    for frame in frames:
-        block.append(frame)
-        if len(block) == block_size:
-            yield oracle_block(index, carried + block, len(carried))
-            carried = (carried + block)[-keyframes:] if keyframes else []
-            block, index = [], index + 1
-    if block:
-        yield oracle_block(index, carried + block, len(carried))

@@ -223,15 +223,6 @@ class SyntheticScorer:
                               failed)
 
 
-def score_synthetic(blocks: list[BlockOutput], gt: dict[int, GroundTruthFrame], gt_events: list,
-                    chair_class: str = "chair") -> SyntheticScore:
-    """Score a whole run held in memory (see SyntheticScorer)."""
-    scorer = SyntheticScorer(gt_events, chair_class)
-    for b in blocks:
-        scorer.add_block(b, [gt[ts] for ts in b.frame_ts])
-    return scorer.score()
-
-
 def ground_truth_channels(path) -> tuple[dict[int, list[ObjectState]], dict[int, list[SeatAnswer]], list]:
     """GT object states and seats per frame time, and the GT change events, from a synthetic recording."""
     from data_schemas import topics as T
