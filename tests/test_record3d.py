@@ -17,7 +17,7 @@ from data_schemas import FrameSource, McapFile
 from data_schemas import topics as T
 from data_schemas.messages import decode_calibration, decode_confidence, decode_pose, stamp_ns
 from data_schemas.records import CameraIntrinsics
-from data_schemas.transforms import matrix_to_quat
+from data_schemas.transforms import matrix_to_quat, quat_to_matrix
 from scenevggt.cli import main as cli_main
 from scenevggt.errors import InputError
 
@@ -27,22 +27,13 @@ K = np.array([[40.0, 0.0, 23.875], [0.0, 40.5, 31.625], [0.0, 0.0, 1.0]])
 FPS = 60
 
 
-def _rotation(rng: np.random.Generator) -> np.ndarray:
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def make_r3d(path: Path, n: int = 12, *, timestamps: bool = True, drop: tuple[str, ...] = (), seed: int = 1,
              metadata_overrides: dict | None = None, members: dict[str, bytes] | None = None) -> dict:
     rng = np.random.default_rng(seed)
     poses_cv, poses_row, jpegs, depth, conf = [], [], [], {}, {}
     for i in range(n):
         T_cv = np.eye(4)
-        T_cv[:3, :3] = _rotation(rng)
+        T_cv[:3, :3] = quat_to_matrix(rng.normal(size=4))  # a random rotation
         T_cv[:3, 3] = rng.uniform(-1, 1, size=3)
         poses_cv.append(T_cv)
         T_arkit = T_cv @ ARKIT_TO_OPENCV

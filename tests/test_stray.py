@@ -15,7 +15,7 @@ from data_schemas import topics as T
 from data_schemas.json_messages import decode_imu
 from data_schemas.messages import decode_calibration, decode_confidence, decode_frame_transforms, decode_pose, stamp_ns
 from data_schemas.records import CameraIntrinsics
-from data_schemas.transforms import matrix_to_quat
+from data_schemas.transforms import matrix_to_quat, quat_to_matrix
 from scenevggt.cli import main as cli_main
 from scenevggt.errors import InputError, OutputError
 
@@ -33,15 +33,6 @@ VERSIONS = {
     "2021-02-27": dict(header="none", depth="npy", imu=None),
     "2021-02-pre": dict(header="none", depth=None, imu=None),  # raw ARKit quaternions
 }
-
-
-def _rotation(rng: np.random.Generator) -> np.ndarray:
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    x, y, z, w = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def _image(i: int) -> np.ndarray:
@@ -72,7 +63,7 @@ def make_capture(root: Path, version: str, n: int = 5, *, missing_depth: tuple[i
     poses_cv, depth, conf, lines = [], {}, {}, []
     for i in range(n):
         T_cv = np.eye(4)
-        T_cv[:3, :3] = _rotation(rng)
+        T_cv[:3, :3] = quat_to_matrix(rng.normal(size=4))  # a random rotation
         T_cv[:3, 3] = rng.uniform(-2, 2, size=3)
         poses_cv.append(T_cv)
         written = T_cv @ ARKIT_TO_OPENCV if version == "2021-02-pre" else T_cv  # raw ARKit axes back then
