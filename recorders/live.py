@@ -34,7 +34,8 @@ from .calibration import Calibration, CalibrationFile
 from .encoding import ColorCodec, encode_frame, to_frame
 from .errors import SourceError
 from .frames import CapturedFrame
-from .recorder import RecordOptions, RecordReport, SessionRecorder, StopSignals, resolve_calibration
+from .recorder import (RecordOptions, RecordReport, SessionRecorder, StopSignals, capture_loop,
+                       resolve_calibration)
 from .source import Source
 from .status import StatusLine
 
@@ -139,64 +140,47 @@ def run_live(source: Source, pipeline, write_result: WriteResult, *, record: Rec
     codec = record.codec if record is not None else (codec or ColorCodec())
     calibration_file = record.calibration_file if record is not None else calibration_file
     duration_s = record.duration_s if record is not None and record.duration_s else duration_s
-    duration_ns = int(duration_s * 1e9) if duration_s else None
     started = time.monotonic()
     slot = _NewestSlot()
     calib: list[Calibration] = []
     skipped_ns: list[int] = []
     skipped_idx: list[int] = []
-    end_reason, failure = "end of stream", None
     with StopSignals() as signals:
-        stop_event = stop or signals.event
         recorder = SessionRecorder(source.info, record, StatusLine(enabled=status)) if record is not None else None
         if recorder is not None:
             recorder.skipped_count = lambda: len(skipped_ns)
         worker = _PipelineWorker(pipeline, write_result, slot, codec, lambda: calib[0])
         worker.start()
         accepted = 0
-        first_ns = None
+
+        def failed() -> str | None:
+            if worker.error is not None:
+                return "pipeline failed"
+            return "writer failed" if recorder is not None and recorder.failed else None
+
+        def accept(frame: CapturedFrame) -> None:
+            nonlocal accepted
+            if recorder is not None:
+                index = recorder.offer(frame, block=not source.info.live)
+                if index is None:
+                    return  # dropped by the recorder: not in the session, so not processed either
+                if not calib:
+                    calib.append(recorder.calibration)
+            else:
+                index = accepted
+                if not calib:
+                    h, w = frame.rgb.shape[:2]
+                    calib.append(resolve_calibration(source.info, calibration_file, w, h))
+            accepted += 1
+            displaced = slot.put((index, frame), wait=not source.info.live,
+                                 cancelled=lambda: worker.error is not None or not worker.is_alive())
+            if displaced is not None:
+                skipped_idx.append(displaced[0])
+                skipped_ns.append(displaced[1].timestamp_ns)
+
         try:
-            while True:
-                if stop_event.is_set() or signals.event.is_set():
-                    end_reason = f"stopped by {signals.name or 'request'}"
-                    break
-                if worker.error is not None or (recorder is not None and recorder.failed):
-                    end_reason = "pipeline failed" if worker.error is not None else "writer failed"
-                    break
-                try:
-                    frame = source.read()
-                except SourceError as exc:
-                    end_reason, failure = "source failed", str(exc)
-                    break
-                if frame is None:
-                    break
-                first_ns = frame.timestamp_ns if first_ns is None else first_ns
-                if duration_ns is not None and frame.timestamp_ns - first_ns >= duration_ns:
-                    end_reason = f"duration {duration_s:g} s reached"
-                    break
-                try:
-                    if recorder is not None:
-                        index = recorder.offer(frame, block=not source.info.live)
-                        if index is None:
-                            continue  # dropped by the recorder: not in the session, so not processed either
-                        if not calib:
-                            calib.append(recorder.calibration)
-                    else:
-                        index = accepted
-                        if not calib:
-                            h, w = frame.rgb.shape[:2]
-                            calib.append(resolve_calibration(source.info, calibration_file, w, h))
-                except SourceError as exc:
-                    end_reason, failure = "source failed", str(exc)
-                    break
-                accepted += 1
-                displaced = slot.put((index, frame), wait=not source.info.live,
-                                     cancelled=lambda: worker.error is not None or not worker.is_alive())
-                if displaced is not None:
-                    skipped_idx.append(displaced[0])
-                    skipped_ns.append(displaced[1].timestamp_ns)
+            end_reason, failure = capture_loop(source, signals, stop or signals.event, duration_s, failed, accept)
         finally:
-            source.close()
             slot.close()
             worker.join()
         record_report = None

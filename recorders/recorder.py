@@ -232,40 +232,41 @@ class StopSignals:
             signal.signal(sig, old)
 
 
+def capture_loop(source: Source, signals: StopSignals, stop_event: threading.Event, duration_s: float | None,
+                 failed: Callable[[], str | None], accept: Callable[[CapturedFrame], None]) -> tuple[str, str | None]:
+    """Read `source` and hand each frame to `accept` until the stream ends, a stop is asked, `failed()`
+    names a reason, --duration is reached (data time) or the source fails (SourceError, from the read or
+    from `accept`). Closes the source. Returns (end reason, failure message or None)."""
+    duration_ns = int(duration_s * 1e9) if duration_s else None
+    first_ns = None
+    try:
+        while True:
+            if stop_event.is_set() or signals.event.is_set():
+                return f"stopped by {signals.name or 'request'}", None
+            reason = failed()
+            if reason is not None:
+                return reason, None
+            try:
+                frame = source.read()
+                if frame is None:
+                    return "end of stream", None
+                first_ns = frame.timestamp_ns if first_ns is None else first_ns
+                if duration_ns is not None and frame.timestamp_ns - first_ns >= duration_ns:
+                    return f"duration {duration_s:g} s reached", None
+                accept(frame)
+            except SourceError as exc:
+                return "source failed", str(exc)
+    finally:
+        source.close()
+
+
 def record(source: Source, options: RecordOptions, stop: threading.Event | None = None) -> RecordReport:
     """Record `source` until it ends, fails, --duration is reached, or a stop signal arrives."""
-    duration_ns = int(options.duration_s * 1e9) if options.duration_s else None
     with StopSignals() as signals:
-        stop_event = stop or signals.event
         recorder = SessionRecorder(source.info, options)
-        end_reason, failure = "end of stream", None
-        first_ns = None
-        try:
-            while True:
-                if stop_event.is_set() or signals.event.is_set():
-                    end_reason = f"stopped by {signals.name or 'request'}"
-                    break
-                if recorder.failed:
-                    end_reason = "writer failed"
-                    break
-                try:
-                    frame = source.read()
-                except SourceError as exc:
-                    end_reason, failure = "source failed", str(exc)
-                    break
-                if frame is None:
-                    break
-                if first_ns is None:
-                    first_ns = frame.timestamp_ns
-                if duration_ns is not None and frame.timestamp_ns - first_ns >= duration_ns:
-                    end_reason = f"duration {options.duration_s:g} s reached"
-                    break
-                try:
-                    recorder.offer(frame, block=not source.info.live)
-                except SourceError as exc:
-                    end_reason, failure = "source failed", str(exc)
-                    break
-        finally:
-            source.close()
+        end_reason, failure = capture_loop(
+            source, signals, stop or signals.event, options.duration_s,
+            failed=lambda: "writer failed" if recorder.failed else None,
+            accept=lambda frame: recorder.offer(frame, block=not source.info.live))
         report = recorder.finish(end_reason, failure)
     return report
