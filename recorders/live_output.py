@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 
 from data_schemas import topics as T
+from data_schemas.outputs import ObjectSceneEncoder, write_block_result
 from data_schemas.writer import McapWriter
 
 
@@ -14,16 +15,12 @@ class BlockResultFile:
 
     def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *, force: bool = False,
                  compression: str = "lz4") -> None:
-        from data_schemas.outputs import ObjectSceneEncoder
-
         self.writer = McapWriter(path, metadata, metadata_name=T.REPLAY_METADATA, force=force,
                                  compression=compression)
         self.scene = ObjectSceneEncoder()
         self.results = 0
 
     def write(self, result) -> None:
-        from data_schemas.outputs import write_block_result
-
         write_block_result(self.writer, result, self.scene)
         self.results += 1
 
@@ -37,7 +34,4 @@ class BlockResultFile:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is None:
-            self.close()
-        else:
-            self.abort()
+        self.writer.__exit__(exc_type, exc, tb)  # close on a clean exit, abort on an exception
