@@ -35,13 +35,14 @@ class ColorFile:
     height: int
 
 
-def read_bytes(path: Path, label: str) -> bytes:
+def read_bytes(path: Path, label: str, expected: str = "an image file") -> bytes:
+    """The file's bytes; a missing, directory or unreadable path is an InputError naming `label`."""
     try:
         return path.read_bytes()
     except FileNotFoundError:
         raise InputError(f"{label}: no such file") from None
     except IsADirectoryError:
-        raise InputError(f"{label}: is a directory, expected an image file") from None
+        raise InputError(f"{label}: is a directory, expected {expected}") from None
     except OSError as exc:
         raise InputError(f"{label}: cannot read ({exc.strerror or exc})") from None
 

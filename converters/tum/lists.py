@@ -14,6 +14,8 @@ from pathlib import Path
 
 from scenevggt.errors import InputError
 
+from ..image_files import read_bytes
+
 
 @dataclass(frozen=True)
 class ListEntry:
@@ -41,14 +43,7 @@ def parse_stamp_ns(text: str) -> int:
 def read_list(path: Path, fields: tuple[str, ...], *, name: str | None = None) -> ListFile:
     """Read `timestamp <fields...>` lines. `fields` names the columns after the stamp (for messages)."""
     shown = name or str(path)
-    try:
-        text = path.read_text(encoding="utf-8", errors="replace")
-    except FileNotFoundError:
-        raise InputError(f"{shown}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"{shown}: is a directory, expected a TUM list file") from None
-    except OSError as exc:
-        raise InputError(f"{shown}: cannot read ({exc.strerror or exc})") from None
+    text = read_bytes(path, shown, expected="a TUM list file").decode("utf-8", errors="replace")
     expected = "timestamp " + " ".join(fields)
     entries: list[ListEntry] = []
     header: list[str] = []
