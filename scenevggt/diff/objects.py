@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -46,6 +47,16 @@ def _first_appearances(per_time: list[tuple[int, list[tuple[tuple, Change]]]]) -
     return out
 
 
+def _presence_changes(t: int, in_a: dict, in_b: dict, class_of: Callable,
+                      status_of: Callable) -> list[tuple[tuple, Change]]:
+    """Ids only in B ('added'), then ids only in A ('removed'), each with its class and state / status."""
+    items = [((key, "added"), Change(t, key, class_of(in_b[key]), "added", status_of(in_b[key])))
+             for key in sorted(in_b.keys() - in_a.keys())]
+    items += [((key, "removed"), Change(t, key, class_of(in_a[key]), "removed", status_of(in_a[key])))
+              for key in sorted(in_a.keys() - in_b.keys())]
+    return items
+
+
 def compare_object_states(a: list[tuple[int, list[ObjectState]]], b: list[tuple[int, list[ObjectState]]],
                           pos_tol_m: float, confidence_tol: float) -> list[Change]:
     """At every block time of either run, each run's latest object list (as of that time) is compared:
@@ -57,13 +68,7 @@ def compare_object_states(a: list[tuple[int, list[ObjectState]]], b: list[tuple[
     for t in times:
         objs_a = {o.object_id: o for o in as_a[t]}
         objs_b = {o.object_id: o for o in as_b[t]}
-        items: list[tuple[tuple, Change]] = []
-        for oid in sorted(objs_b.keys() - objs_a.keys()):
-            o = objs_b[oid]
-            items.append(((oid, "added"), Change(t, oid, o.class_name, "added", o.state)))
-        for oid in sorted(objs_a.keys() - objs_b.keys()):
-            o = objs_a[oid]
-            items.append(((oid, "removed"), Change(t, oid, o.class_name, "removed", o.state)))
+        items = _presence_changes(t, objs_a, objs_b, lambda o: o.class_name, lambda o: o.state)
         for oid in sorted(objs_a.keys() & objs_b.keys()):
             oa, ob = objs_a[oid], objs_b[oid]
             if oa.state != ob.state:
@@ -110,11 +115,7 @@ def compare_seats(a: list[tuple[int, list[SeatAnswer]]], b: list[tuple[int, list
     for t in times:
         sa = {s.seat_id: s for s in as_a[t]}
         sb = {s.seat_id: s for s in as_b[t]}
-        items: list[tuple[tuple, Change]] = []
-        for sid in sorted(sb.keys() - sa.keys()):
-            items.append(((sid, "added"), Change(t, sid, sb[sid].class_name, "added", sb[sid].status)))
-        for sid in sorted(sa.keys() - sb.keys()):
-            items.append(((sid, "removed"), Change(t, sid, sa[sid].class_name, "removed", sa[sid].status)))
+        items = _presence_changes(t, sa, sb, lambda s: s.class_name, lambda s: s.status)
         for sid in sorted(sa.keys() & sb.keys()):
             if sa[sid].status != sb[sid].status:
                 detail = f"{sa[sid].status} -> {sb[sid].status}"
