@@ -53,11 +53,9 @@ def read_depth_mm(folder: Path, frame: str, kind: str) -> np.ndarray | None:
             raise InputError(f"{path}: not a readable .npy array ({exc})") from None
     elif kind == PNG16:
         path = folder / f"{frame}.png"
-        if not path.is_file():
-            return None
-        depth = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        depth = _read_png(path)
         if depth is None:
-            raise InputError(f"{path}: not a readable PNG (corrupt file)")
+            return None
     else:
         return None
     if depth.dtype != np.uint16 or depth.ndim != 2:
@@ -67,13 +65,21 @@ def read_depth_mm(folder: Path, frame: str, kind: str) -> np.ndarray | None:
 
 def read_confidence(folder: Path, frame: str) -> np.ndarray | None:
     path = folder / f"{frame}.png"
-    if not path.is_file():
-        return None
-    conf = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    conf = _read_png(path)
     if conf is None:
-        raise InputError(f"{path}: not a readable PNG (corrupt file)")
+        return None
     if conf.dtype != np.uint8 or conf.ndim != 2:
         raise InputError(f"{path}: confidence is {conf.dtype} with shape {conf.shape}; expected 2-D uint8 (0, 1, 2)")
     if conf.size and int(conf.max()) > 2:
         raise InputError(f"{path}: confidence values up to {int(conf.max())}; ARKit confidence is 0, 1 or 2")
     return conf
+
+
+def _read_png(path: Path) -> np.ndarray | None:
+    """The PNG as stored (no conversion), None when the frame has no such file; a corrupt file is an error."""
+    if not path.is_file():
+        return None
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise InputError(f"{path}: not a readable PNG (corrupt file)")
+    return img
