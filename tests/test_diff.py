@@ -106,3 +106,26 @@ def test_diff_of_non_mcap_is_a_user_error(tmp_path, runs, capsys):
     bad.write_text("nope")
     assert main(["diff", str(runs["a"]), str(bad)]) == 2
     assert "not an MCAP" in capsys.readouterr().err
+
+
+def _obj(object_id: int, state: str = "RECENT", class_name: str = "chair"):
+    from data_schemas.records import ObjectState
+
+    return ObjectState(object_id, class_name, state, 0.9, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 1.0, 1.0), 0, 0)
+
+
+def test_object_and_seat_presence_changes_are_listed_once_when_they_start():
+    from data_schemas.records import SeatAnswer
+    from scenevggt.diff.objects import compare_object_states, compare_seats
+
+    a = [(10, [_obj(1), _obj(2)]), (20, [_obj(1), _obj(2)])]
+    b = [(10, [_obj(1)]), (20, [_obj(1), _obj(3, "RETAINED", "cup")])]
+    got = [(c.time_ns, c.object_id, c.class_name, c.kind, c.detail)
+           for c in compare_object_states(a, b, pos_tol_m=0.01, confidence_tol=0.01)]
+    assert got == [(10, 2, "chair", "removed", "RECENT"), (20, 3, "cup", "added", "RETAINED")]
+
+    seat_a = [(5, [SeatAnswer(7, "chair", "free", (0.0, 0.0, 0.0))]), (15, [])]
+    seat_b = [(5, [SeatAnswer(7, "chair", "occupied", (0.0, 0.0, 0.0)), SeatAnswer(8, "sofa", "free", (1.0, 0.0, 0.0))]),
+              (15, [SeatAnswer(8, "sofa", "free", (1.0, 0.0, 0.0))])]
+    got = [(c.time_ns, c.object_id, c.class_name, c.kind, c.detail) for c in compare_seats(seat_a, seat_b)]
+    assert got == [(5, 8, "sofa", "added", "free"), (5, 7, "chair", "state", "free -> occupied")]
