@@ -120,8 +120,9 @@ class SemanticStage:
         t0 = time.perf_counter()
         now_ns = block_frames[-1].timestamp_ns if block_frames else block.frames[-1].timestamp_ns
         views = self._views(block, masks, tracking)
+        block_ts = self._block_ts(block)
         observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets if ids[t.index] and lifted[t.index] is not None
-                    and any(ts in self._block_ts(block) for ts in lifted[t.index].frame_ts)}
+                    and any(ts in block_ts for ts in lifted[t.index].frame_ts)}
         events += update_unobserved(self.memory, observed, views, self._decay, now_ns)
         events += pair_moved(self.memory, self._decay, now_ns)
         timings["semantics.memory_s"] = time.perf_counter() - t0
