@@ -12,12 +12,17 @@ from dataclasses import dataclass
 import numpy as np
 
 
+def _volumes(a_min, a_max, b_min, b_max) -> tuple[float, float, float]:
+    """(intersection, volume of a, volume of b) of two axis-aligned boxes; negative extents count as 0."""
+    inter = np.clip(np.minimum(a_max, b_max) - np.maximum(a_min, b_min), 0, None)
+    va = np.clip(np.asarray(a_max) - a_min, 0, None)
+    vb = np.clip(np.asarray(b_max) - b_min, 0, None)
+    return float(np.prod(inter)), float(np.prod(va)), float(np.prod(vb))
+
+
 def box_iou(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.ndarray) -> float:
     """Intersection over union of two axis-aligned 3D boxes (0 for degenerate ones)."""
-    inter = np.clip(np.minimum(a_max, b_max) - np.maximum(a_min, b_min), 0, None)
-    vi = float(np.prod(inter))
-    va = float(np.prod(np.clip(np.asarray(a_max) - a_min, 0, None)))
-    vb = float(np.prod(np.clip(np.asarray(b_max) - b_min, 0, None)))
+    vi, va, vb = _volumes(a_min, a_max, b_min, b_max)
     union = va + vb - vi
     return vi / union if union > 0 else 0.0
 
@@ -32,10 +37,7 @@ def box_containment(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_m
     """
     a_min, a_max = np.asarray(a_min) - margin_m, np.asarray(a_max) + margin_m
     b_min, b_max = np.asarray(b_min) - margin_m, np.asarray(b_max) + margin_m
-    inter = np.clip(np.minimum(a_max, b_max) - np.maximum(a_min, b_min), 0, None)
-    vi = float(np.prod(inter))
-    va = float(np.prod(np.clip(a_max - a_min, 0, None)))
-    vb = float(np.prod(np.clip(b_max - b_min, 0, None)))
+    vi, va, vb = _volumes(a_min, a_max, b_min, b_max)
     smaller = min(va, vb)
     return vi / smaller if smaller > 0 else 0.0
 
