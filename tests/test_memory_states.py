@@ -81,6 +81,9 @@ def test_observed_object_is_left_alone_and_removed_stays_removed():
     mem, obj = memory_with()
     assert update_unobserved(mem, {obj.object_id}, [view(5.0)] * 10, DecayRules(), 1) == []
     assert obj.state == "RECENT" and obj.confidence == 1.0
+    obj.state, obj.confidence, obj.removed_ns = "REMOVED", 0.0, 5  # in view and missing: not removed again
+    assert update_unobserved(mem, set(), [view(5.0)] * 10, DecayRules(), 2) == []
+    assert obj.state == "REMOVED" and obj.removed_ns == 5
 
 
 def test_untracked_same_class_mask_over_the_projection_counts_as_seen():
