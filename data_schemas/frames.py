@@ -8,6 +8,7 @@ soon as its partners have arrived, so only a few frames are ever buffered.
 from __future__ import annotations
 
 import os
+from bisect import bisect_right
 from collections import OrderedDict
 from typing import Iterator
 
@@ -146,21 +147,10 @@ class FrameSource:
         return len(self.color_ns)
 
     def _intrinsics_at(self, topic: str, t: int) -> CameraIntrinsics | None:
-        entries = self._calib.get(topic, [])
-        if not entries:
-            return None
-        best = entries[0][1]
-        for ts, intr in entries:
-            if ts <= t:
-                best = intr
-        return best
+        return _latest_at(self._calib.get(topic, []), t)
 
     def _classes_at(self, t: int) -> dict[int, str] | None:
-        best = None
-        for ts, classes in self._classes:
-            if ts <= t or best is None:
-                best = classes
-        return best
+        return _latest_at(self._classes, t)
 
     def __iter__(self) -> Iterator[Frame]:
         if len(self.color_ns) == 0:
@@ -239,3 +229,12 @@ class FrameSource:
                      depth_timestamp_ns=self.depth_for.get(c) if depth is not None else None,
                      depth_confidence=parts.get("confidence"), gt_T_world_camera=parts.get("gt"),
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None)
+
+
+def _latest_at(entries: list[tuple[int, object]], t: int):
+    """The value of the last (stamp, value) entry at or before t (the first one if all are later), None if none.
+    Entries are in log-time order; a binary search because some writers repeat calibration on every frame."""
+    if not entries:
+        return None
+    k = bisect_right(entries, t, key=lambda entry: entry[0])
+    return entries[max(k - 1, 0)][1]
