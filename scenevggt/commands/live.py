@@ -35,18 +35,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _pipeline(args: argparse.Namespace):
-    from scenevggt.errors import ConfigError
-    from scenevggt.replay.config_args import config_from_args, load_factory
+    from scenevggt.replay.config_args import built_in_factory, config_from_args, load_factory
     from scenevggt.replay.determinism import apply_determinism
 
     config = config_from_args(args)
-    factory = load_factory(args.pipeline)
-    if factory is None:
-        try:
-            from scenevggt.pipeline.factory import build_pipeline
-        except ImportError as exc:
-            raise ConfigError(f"the built-in pipeline is not available ({exc}); give --pipeline MODULE:FUNCTION")
-        factory = build_pipeline
+    factory = load_factory(args.pipeline) or built_in_factory()
     apply_determinism(config)
     return config, factory(config)
 

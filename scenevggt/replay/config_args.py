@@ -1,4 +1,4 @@
-"""Config flags shared by `replay` and `regress`: `--config FILE`, named shortcuts, `--set k=v`."""
+"""Config flags shared by `replay`, `regress` and `live`: `--config FILE`, named shortcuts, `--set k=v`."""
 
 from __future__ import annotations
 
@@ -59,3 +59,12 @@ def load_factory(ref: str | None) -> Callable[[PipelineConfig], Any] | None:
     if not callable(factory):
         raise ConfigError(f"pipeline factory {ref!r}: {module_name} has no callable {attr!r}")
     return factory
+
+
+def built_in_factory() -> Callable[[PipelineConfig], Any]:
+    """The real pipeline's factory, imported only when a run needs it (torch & co. are heavy)."""
+    try:
+        from scenevggt.pipeline.factory import build_pipeline
+    except ImportError as exc:
+        raise ConfigError(f"the built-in pipeline is not available ({exc}); give --pipeline MODULE:FUNCTION")
+    return build_pipeline

@@ -34,6 +34,7 @@ from scenevggt.config import PipelineConfig
 from scenevggt.errors import InputError, OutputError
 from scenevggt.pipeline.interface import Pipeline
 
+from .config_args import built_in_factory
 from .determinism import apply_determinism
 from .input_copy import InputCopier
 from .options import ReplayOptions
@@ -159,7 +160,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     """Run the replay; raises ScenevggtError subclasses for bad input / output paths.
 
     `pipeline` (an object) or `pipeline_factory(config)` override the real pipeline (tests, suites);
-    otherwise `scenevggt.pipeline.factory.build_pipeline` is imported here, lazily.
+    otherwise the built-in factory (`config_args.built_in_factory`) is imported here, lazily.
     """
     options = options or ReplayOptions()
     options.validate()
@@ -168,11 +169,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     source = open_source(input_path, options)
     apply_determinism(config)
     if pipeline is None:
-        if pipeline_factory is None:
-            from scenevggt.pipeline.factory import build_pipeline
-
-            pipeline_factory = build_pipeline
-        pipeline = pipeline_factory(config)
+        pipeline = (pipeline_factory or built_in_factory())(config)
     metadata = replay_metadata(config, options, input_path, file_sha256(input_path), pipeline, source)
     staging = incomplete_path(target)
     described = getattr(pipeline, "POSE_DESCRIPTION", {})  # the file itself says which pose is which
