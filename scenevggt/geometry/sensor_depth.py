@@ -8,8 +8,7 @@ from data_schemas.records import CameraIntrinsics, Frame
 
 
 def _depth_camera(frame: Frame, shape: tuple[int, int]) -> CameraIntrinsics:
-    K = frame.intrinsics
-    Kd = frame.depth_intrinsics or K.scaled(shape[1], shape[0])
+    Kd = frame.depth_intrinsics or frame.intrinsics
     if (Kd.width, Kd.height) != (shape[1], shape[0]):
         Kd = Kd.scaled(shape[1], shape[0])
     return Kd
