@@ -98,7 +98,7 @@ class FrameSource:
         self._first_pass(start_ns, end_ns, every, depth_max_dt_ns, gt_max_dt_ns)
 
     def _first_pass(self, start_ns, end_ns, every, depth_dt, gt_dt) -> None:
-        wanted = [T.COLOR_IMAGE, T.DEPTH_IMAGE, T.GT_POSE, T.INSTANCE_IMAGE, T.COLOR_CALIBRATION,
+        wanted = [T.COLOR_IMAGE, T.DEPTH_IMAGE, T.DEPTH_CONFIDENCE, T.GT_POSE, T.INSTANCE_IMAGE, T.COLOR_CALIBRATION,
                   T.DEPTH_CALIBRATION, T.INSTANCE_CLASSES]
         stamps: dict[str, list[int]] = {t: [] for t in wanted}
         self._calib: dict[str, list[tuple[int, CameraIntrinsics]]] = {T.COLOR_CALIBRATION: [], T.DEPTH_CALIBRATION: []}
@@ -133,6 +133,9 @@ class FrameSource:
             depth = np.array(stamps[T.DEPTH_IMAGE], dtype=np.int64)
             for i, j in associate(color, depth, depth_dt):
                 self.depth_for[int(color[i])] = int(depth[j])
+        # Depth stamps that have a confidence image: only those frames wait for one (a depth frame without
+        # confidence would otherwise hold back, and buffer, every later frame until the end of the file).
+        self.confidence_at: set[int] = set(stamps[T.DEPTH_CONFIDENCE]) if self._has_confidence else set()
         self.gt_for: dict[int, int] = {}
         if self._has_gt:
             gt = np.array(sorted(stamps[T.GT_POSE]), dtype=np.int64)
@@ -204,7 +207,7 @@ class FrameSource:
             return False
         if c in self.depth_for and "depth" not in parts:
             return False
-        if self._has_confidence and c in self.depth_for and "confidence" not in parts:
+        if c in self.depth_for and self.depth_for[c] in self.confidence_at and "confidence" not in parts:
             return False
         if c in self.gt_for and "gt" not in parts:
             return False

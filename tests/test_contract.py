@@ -326,6 +326,44 @@ def test_frame_source_says_what_is_missing(tmp_path):
         FrameSource(out)
 
 
+def test_frame_source_streams_past_a_depth_frame_without_confidence(tmp_path, assert_valid_mcap):
+    """Frame 0's depth has no confidence image: it is emitted without one, and it does not hold back (buffer) the
+    later frames until the end of the file."""
+    from data_schemas.messages import CONFIDENCE_ENCODING
+
+    n, step = 20, 33_000_000
+    out = tmp_path / "partial_confidence.mcap"
+    with McapWriter(out, meta()) as w:
+        for i in range(n):
+            t = 1_000_000_000 + i * step
+            if i == 0:
+                w.write(T.COLOR_CALIBRATION, calibration(t, T.CAMERA_FRAME, INTR), t)
+            w.write(T.COLOR_IMAGE, compressed_image(t, T.CAMERA_FRAME, png_bytes(np.full((48, 64, 3), i, np.uint8)),
+                                                    "png"), t)
+            w.write(T.DEPTH_IMAGE, depth_image_metres(t, T.CAMERA_FRAME, np.full((48, 64), 1.0 + i, np.float32)), t)
+            if i > 0:
+                w.write(T.DEPTH_CONFIDENCE, raw_image(t, T.CAMERA_FRAME, np.full((48, 64), 2, np.uint8),
+                                                      CONFIDENCE_ENCODING), t)
+    assert_valid_mcap(out)
+    source = FrameSource(out)
+    read = []
+    messages = source.file.messages
+
+    def counting(*args, **kwargs):
+        for msg in messages(*args, **kwargs):
+            read.append(msg.log_time_ns)
+            yield msg
+
+    source.file.messages = counting
+    frames = iter(source)
+    first = next(frames)
+    assert first.depth is not None and first.depth_confidence is None
+    assert len(read) < 3 * n // 2, "the first frame waited for the whole file"
+    rest = list(frames)
+    assert len(rest) == n - 1 and all(f.depth_confidence is not None and int(f.depth_confidence.max()) == 2
+                                      for f in rest)
+
+
 def test_unindexed_file_is_streamed_in_log_time_order_with_bounded_reordering(tmp_path):
     """No chunk index (unchunked writer): local disorder is sorted out, far disorder is a clear error."""
     from mcap.writer import Writer
