@@ -95,9 +95,9 @@ class FrameSource:
         self._load_instances = load_instances and T.INSTANCE_IMAGE in available
         self._has_gt = T.GT_POSE in available
         self._has_confidence = self._load_depth and T.DEPTH_CONFIDENCE in available
-        self._first_pass(start_ns, end_ns, every, depth_max_dt_ns, gt_max_dt_ns)
+        self._first_pass(start_ns, end_ns, every)
 
-    def _first_pass(self, start_ns, end_ns, every, depth_dt, gt_dt) -> None:
+    def _first_pass(self, start_ns: int | None, end_ns: int | None, every: int) -> None:
         wanted = [T.COLOR_IMAGE, T.DEPTH_IMAGE, T.DEPTH_CONFIDENCE, T.GT_POSE, T.INSTANCE_IMAGE, T.COLOR_CALIBRATION,
                   T.DEPTH_CALIBRATION, T.INSTANCE_CLASSES]
         stamps: dict[str, list[int]] = {t: [] for t in wanted}
@@ -126,12 +126,11 @@ class FrameSource:
         if end_ns is not None:
             keep &= color <= end_ns
         selected = np.flatnonzero(keep)[::every]
-        self.all_color_ns = color
         self.color_ns = color[selected]
         self.depth_for: dict[int, int] = {}
         if self._load_depth:
             depth = np.array(stamps[T.DEPTH_IMAGE], dtype=np.int64)
-            for i, j in associate(color, depth, depth_dt):
+            for i, j in associate(color, depth, self.depth_max_dt_ns):
                 self.depth_for[int(color[i])] = int(depth[j])
         # Depth stamps that have a confidence image: only those frames wait for one (a depth frame without
         # confidence would otherwise hold back, and buffer, every later frame until the end of the file).
@@ -139,12 +138,11 @@ class FrameSource:
         self.gt_for: dict[int, int] = {}
         if self._has_gt:
             gt = np.array(sorted(stamps[T.GT_POSE]), dtype=np.int64)
-            idx = nearest_within(self.color_ns, gt, gt_dt)
+            idx = nearest_within(self.color_ns, gt, self.gt_max_dt_ns)
             self.gt_for = {int(c): int(gt[k]) for c, k in zip(self.color_ns, idx) if k >= 0}
         self.instances_at: set[int] = set()
         if self._load_instances:
             self.instances_at = set(stamps[T.INSTANCE_IMAGE]) & set(int(c) for c in self.color_ns)
-        self.depth_pairs = sum(1 for c in self.color_ns if int(c) in self.depth_for)
 
     def __len__(self) -> int:
         return len(self.color_ns)
