@@ -98,9 +98,7 @@ class McapWriter:
         self._metadata_name = metadata_name
         self.metadata = {str(k): str(v) for k, v in metadata.items()}
         self.message_count = 0
-        self.backwards = 0  # messages written with a log time earlier than one already written
         self._first_time: int | None = None
-        self._last_time: int | None = None
 
     @property
     def path(self):
@@ -154,9 +152,6 @@ class McapWriter:
                                                                   else log_time), seq)
         except OSError as exc:
             raise OutputError(f"{self.path}: cannot write output ({exc.strerror or exc})") from None
-        if self._last_time is not None and log_time < self._last_time:
-            self.backwards += 1
-        self._last_time = log_time if self._last_time is None else max(self._last_time, log_time)
         self.message_count += 1
         if self._first_time is None or log_time < self._first_time:
             self._first_time = log_time
