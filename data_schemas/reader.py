@@ -74,7 +74,7 @@ class ScanResult:
     stamps: dict[str, list[int]] = field(default_factory=dict)
     _last_any: int | None = None
 
-    def add(self, topic: str, schema_name: str, channel: Channel, log_time: int, publish_time: int) -> None:
+    def add(self, topic: str, schema_name: str, channel: Channel, log_time: int) -> None:
         rec = self.topics.get(topic)
         if rec is None:
             rec = self.topics[topic] = TopicScan(topic, schema_name, channel.message_encoding, dict(channel.metadata))
@@ -306,8 +306,7 @@ class McapFile:
         result.stamps = {t: [] for t in keep}
         try:
             for schema, channel, message in self._raw_iter(None, log_time_order=False):
-                result.add(channel.topic, schema.name if schema else "", channel, message.log_time,
-                           message.publish_time)
+                result.add(channel.topic, schema.name if schema else "", channel, message.log_time)
                 if channel.topic in keep:
                     result.stamps[channel.topic].append(message.log_time)
         except McapFormatError as exc:
