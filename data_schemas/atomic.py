@@ -38,7 +38,6 @@ class AtomicOutput:
             raise OutputError(f"{self.target}: cannot write output ({exc.strerror})") from None
         os.close(fd)
         self.tmp_path = Path(tmp)
-        self.done = False
 
     def commit(self) -> None:
         os.replace(self.tmp_path, self.target)
