@@ -32,7 +32,6 @@ from data_schemas.reader import McapFile
 
 from .calibration import Calibration, CalibrationFile
 from .encoding import ColorCodec, encode_frame, to_frame
-from .errors import SourceError
 from .frames import CapturedFrame
 from .recorder import (RecordOptions, RecordReport, SessionRecorder, StopSignals, capture_loop,
                        resolve_calibration)
