@@ -17,7 +17,7 @@ import cv2
 import numpy as np
 from PIL import Image
 
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from .png_check import png_chunks_ok, png_pixels_decode
 

@@ -22,7 +22,7 @@ from data_schemas.messages import (DEPTH_METRES, DEPTH_MILLIMETRES, calibration,
                                    frame_transforms, pose_in_frame, raw_image_serialized)
 from data_schemas.records import CameraIntrinsics, ImuSample
 from data_schemas.writer import McapWriter, SerializedMessage
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from .allocator import reuse_large_buffers
 from .common import progress_bar

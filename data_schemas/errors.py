@@ -1,6 +1,7 @@
 """One exception base for the whole toolkit, subclassed per concern.
 
-It lives here because `data_schemas` depends on nothing of ours; `scenevggt.errors` re-exports it.
+They live here, on the ground floor, because `data_schemas` depends on nothing of ours: converters,
+recorders and the pipeline all raise them without importing `scenevggt` (which re-exports them).
 The CLI catches `ScenevggtError` once and prints its message as one line, without a traceback.
 """
 
@@ -19,3 +20,23 @@ class ContractError(ScenevggtError):
 
 class OutputError(ScenevggtError):
     """The output cannot be written (exists without --force, unwritable folder)."""
+
+
+class InputError(ScenevggtError):
+    """A dataset folder or file given to a converter is missing or malformed."""
+
+
+class ConfigError(ScenevggtError):
+    """A pipeline configuration (TOML or flags) is invalid."""
+
+
+class ModelError(ScenevggtError):
+    """The geometry model cannot be built or run."""
+
+
+class CheckpointError(ModelError):
+    """Weights are missing, unreadable, or do not fit the model."""
+
+
+class PipelineError(ScenevggtError):
+    """The pipeline was fed something it cannot process."""

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 REQUIRED_KEYS = ("K", "w", "h", "dw", "dh", "poses")
 _FRAME = re.compile(r"^rgbd/(\d+)\.jpg$")

@@ -20,7 +20,7 @@ from data_schemas import topics as T
 from data_schemas.records import CameraIntrinsics
 from data_schemas.transforms import pose_matrix
 from data_schemas.writer import McapWriter
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from .archive import R3DArchive
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 
 @dataclass(frozen=True)

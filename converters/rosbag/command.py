@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     from converters.rosbag.bag import format_topic_table, open_bag, topics_of
     from converters.rosbag.convert import convert_rosbag
     from converters.rosbag.topic_map import TopicMap
-    from scenevggt.errors import InputError
+    from data_schemas.errors import InputError
 
     if args.list:
         with open_bag(args.source) as reader:

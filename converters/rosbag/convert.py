@@ -22,7 +22,7 @@ from data_schemas.messages import (DEPTH_METRES, calibration, compressed_image, 
                                    depth_image_millimetres, frame_transforms, pose_in_frame)
 from data_schemas.records import CameraIntrinsics, ImuSample
 from data_schemas.writer import McapWriter
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from .bag import describe_topics, open_bag, topics_of
 from .images import compressed_color, depth_array, raw_color_to_png

@@ -12,7 +12,7 @@ import numpy as np
 
 from data_schemas.messages import DEPTH_METRES, DEPTH_MILLIMETRES, image_format_of
 from data_schemas.errors import ContractError
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 COLOR_ENCODINGS = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8")
 DEPTH_ENCODINGS = (DEPTH_METRES, DEPTH_MILLIMETRES)

@@ -15,7 +15,7 @@ import numpy as np
 
 from data_schemas import metadata as M
 from data_schemas.transforms import orthonormalize
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from ..common import CONVERTER_VERSION, ConversionReport
 from ..recording import ColorSource, DepthSource, PoseSample, RecordingPlan, write_recording

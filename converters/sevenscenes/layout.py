@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from data_schemas.records import CameraIntrinsics
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 _COLOR = re.compile(r"^frame-(\d{6})\.color\.(png|jpg)$")
 _SEQ = re.compile(r"^seq-(\d+)$")

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 
 def read_camera_matrix(path: Path) -> np.ndarray:

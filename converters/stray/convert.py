@@ -21,7 +21,7 @@ from data_schemas import metadata as M
 from data_schemas import topics as T
 from data_schemas.records import CameraIntrinsics
 from data_schemas.writer import McapWriter
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from . import depth as D
 from .camera_matrix import read_camera_matrix

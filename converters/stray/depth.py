@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 PNG16 = "png16"
 NPY = "npy"

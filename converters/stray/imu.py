@@ -18,7 +18,7 @@ import numpy as np
 
 from converters.phone_common import STANDARD_GRAVITY, seconds_to_ns
 from data_schemas.records import ImuSample
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 IMU_COLUMNS = ("timestamp", "a_x", "a_y", "a_z", "alpha_x", "alpha_y", "alpha_z")
 UNITS = ("auto", "g", "m/s2")

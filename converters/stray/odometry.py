@@ -18,7 +18,7 @@ import numpy as np
 
 from converters.phone_common import seconds_to_ns
 from data_schemas.transforms import pose_matrix
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 INTRINSIC_COLUMNS = ("fx", "fy", "cx", "cy")

@@ -8,7 +8,7 @@ from typing import Iterator
 import cv2
 import numpy as np
 
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 
 class VideoFrames:

@@ -17,7 +17,7 @@ from data_schemas import metadata as M
 from data_schemas.association import associate
 from data_schemas.records import ImuSample
 from data_schemas.transforms import pose_matrix
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from ..common import CONVERTER_VERSION, ConversionReport
 from ..recording import ColorSource, DepthSource, PoseSample, RecordingPlan, write_recording

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from decimal import ROUND_HALF_EVEN, Decimal, InvalidOperation
 from pathlib import Path
 
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from ..image_files import read_bytes
 
