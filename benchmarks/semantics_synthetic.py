@@ -35,7 +35,7 @@ def main(argv=None) -> int:
     from scenevggt.config import PipelineConfig
     from scenevggt.pipeline.factory import build_pipeline
     from scenevggt.semantics.config import SemanticsConfig
-    from scenevggt.semantics.scoring import score_pipeline_on_recording
+    from scenevggt.eval.semantic_scoring import score_pipeline_on_recording
 
     path = args.input
     tmp = None

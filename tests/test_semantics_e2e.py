@@ -11,7 +11,7 @@ from converters.synthetic.write_mcap import generate_synthetic_mcap
 from scenevggt.config import PipelineConfig
 from scenevggt.pipeline.factory import build_pipeline
 from scenevggt.semantics.config import SemanticsConfig
-from scenevggt.semantics.scoring import score_pipeline_on_recording
+from scenevggt.eval.semantic_scoring import score_pipeline_on_recording
 
 
 @pytest.fixture(scope="module")

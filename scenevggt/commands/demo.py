@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
             se3, _, _ = evaluate(output, scene, _se3_options())
             print(f"ATE (se3, no scale; sensor depth is metric): RMSE {se3['ate_rmse']:.6f} m")
         if args.segmenter != "none":
-            from scenevggt.semantics.seat_answers_file import answer_at, format_answer
+            from scenevggt.eval.seat_answers_file import answer_at, format_answer
 
             print("what the user hears at the end of the walk:")
             print(format_answer(answer_at(output)))

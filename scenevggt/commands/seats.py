@@ -15,7 +15,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from scenevggt.semantics.seat_answers_file import answer_at, format_answer
+    from scenevggt.eval.seat_answers_file import answer_at, format_answer
 
     answer = answer_at(args.file, at_s=args.at, at_ns=args.at_ns)
     print(format_answer(answer))

@@ -55,7 +55,7 @@ def make_segmenter(config):
 
 
 def run(args: argparse.Namespace) -> int:
-    from scenevggt.semantics.segment_recording import segment_recording
+    from scenevggt.replay.segment_recording import segment_recording
 
     import os
 

@@ -11,7 +11,7 @@ from data_schemas.reader import McapFile
 from data_schemas.records import SeatAnswer
 from scenevggt.errors import InputError
 
-from .describe import describe_seats
+from scenevggt.semantics.describe import describe_seats
 
 
 @dataclass

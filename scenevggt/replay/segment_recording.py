@@ -23,9 +23,9 @@ from data_schemas.reader import McapFile
 from data_schemas.writer import McapWriter
 from scenevggt.errors import OutputError, PipelineError
 
-from .config import SemanticsConfig
-from .masks import label_image
-from .segmenter import Segmenter
+from scenevggt.semantics.config import SemanticsConfig
+from scenevggt.semantics.masks import label_image
+from scenevggt.semantics.segmenter import Segmenter
 
 _REPLACED = {T.INSTANCE_IMAGE, T.INSTANCE_CLASSES}
 
