@@ -17,7 +17,7 @@ from data_schemas.json_messages import change_events_message, object_states_mess
 from data_schemas.messages import calibration, compressed_image, depth_image_metres, pose_in_frame
 from data_schemas.records import CameraIntrinsics, ChangeEvent, ObjectState, SeatAnswer
 from data_schemas.writer import McapWriter
-from scenevggt.pipeline.results import BlockResult, FramePose
+from scenevggt.block_types import BlockResult, FramePose
 
 T0_NS = 1_700_000_000_000_000_000
 PERIOD_NS = 33_333_333

@@ -7,10 +7,9 @@ import numpy as np
 import pytest
 
 from data_schemas.records import CameraIntrinsics, Frame
-from scenevggt.geometry.backend import ListPrediction
+from scenevggt.block_types import ListPrediction, TrackResult
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.stream import GeometryStream
-from scenevggt.pipeline.block import TrackResult
 
 K = CameraIntrinsics(160, 120, 120.0, 120.0, 79.5, 59.5)
 

@@ -20,7 +20,7 @@ from recorders.opencv_source import OpenCVSource
 from recorders.recorder import RecordOptions
 from recorders.synthetic_source import SyntheticSource
 from scenevggt.cli import main as cli_main
-from scenevggt.pipeline.results import BlockResult, FramePose
+from scenevggt.block_types import BlockResult, FramePose
 from test_record import make_video
 
 

@@ -10,7 +10,7 @@ from converters.synthetic.generate import SyntheticScene
 from data_schemas.records import Frame
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import PipelineError
-from scenevggt.geometry.backend import ListPrediction
+from scenevggt.block_types import ListPrediction
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.rgbd_backend import RGBDBackend
 from scenevggt.pipeline.factory import build_pipeline

@@ -9,7 +9,7 @@ from data_schemas.outputs import STATE_COLORS, ObjectSceneEncoder, write_block_r
 from data_schemas.reader import McapFile
 from data_schemas.records import ObjectState
 from data_schemas.writer import McapWriter
-from scenevggt.pipeline.results import BlockResult, FramePose
+from scenevggt.block_types import BlockResult, FramePose
 
 
 def _obj(oid, state, cls="chair", lo=(0.0, 0.0, 0.0), hi=(1.0, 2.0, 0.5)):

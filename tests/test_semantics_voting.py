@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenevggt.pipeline.block import TrackResult
+from scenevggt.block_types import TrackResult
 from scenevggt.semantics.masks import InstanceMask, erode_masks, label_image
 from scenevggt.semantics.query_points import grid_query_points
 from scenevggt.semantics.tracking import TrackingParams, track_list

@@ -1,32 +1,18 @@
-"""The geometry backend interface: one list of frames in, depth / confidence / cameras / tracks out."""
+"""The geometry backend interface: one list of frames in, depth / confidence / cameras / tracks out.
+
+`ListPrediction` lives in `scenevggt.block_types` with the other data that crosses stages; it is
+re-exported here because a backend author looks for it beside the interface.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Protocol
 
-import numpy as np
-
-from data_schemas.records import CameraIntrinsics, Frame
-from scenevggt.pipeline.block import TrackResult
+from data_schemas.records import Frame
+from scenevggt.block_types import ListPrediction
 
 
-@dataclass
-class ListPrediction:
-    """A backend's view of one list, in the list's own frame (list frame 0 is the origin).
-
-    E_camera_world: world-to-camera extrinsics [S,4,4] relative to list frame 0 (E_0 = I).
-    depth / depth_conf: [S,H,W] at colour resolution; NaN = no depth. metric: depth and translations
-    are already in metres (no scale needed). track: query points [N,2] in frame-0 pixels -> tracks.
-    """
-
-    E_camera_world: np.ndarray
-    depth: np.ndarray
-    depth_conf: np.ndarray
-    intrinsics: list[CameraIntrinsics]
-    metric: bool
-    track: Callable[[np.ndarray], TrackResult]
-    timings: dict[str, float]
+__all__ = ["GeometryBackend", "ListPrediction"]
 
 
 class GeometryBackend(Protocol):

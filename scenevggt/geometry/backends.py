@@ -2,21 +2,21 @@
 
 from __future__ import annotations
 
-from scenevggt.config import PipelineConfig
 from scenevggt.errors import ConfigError
 
 from .backend import GeometryBackend
+from .config import GeometryConfig
 
 
-def build_backend(config: PipelineConfig, model=None) -> GeometryBackend:
-    """`rgbd` or `vggt` per config.geometry.backend; `model` injects a ready VGGT (tests, benchmarks)."""
-    name = config.geometry.backend
+def build_backend(config: GeometryConfig, device: str, model=None) -> GeometryBackend:
+    """`rgbd` or `vggt` per config.backend on `device`; `model` injects a ready VGGT (tests, benchmarks)."""
+    name = config.backend
     if name == "rgbd":
         from .rgbd_backend import RGBDBackend
 
-        return RGBDBackend(config.geometry)
+        return RGBDBackend(config)
     if name == "vggt":
         from .vggt_backend import build_vggt_backend
 
-        return build_vggt_backend(config.geometry.weights, config.device, model=model)
+        return build_vggt_backend(config.weights, device, model=model)
     raise ConfigError(f"unknown geometry backend {name!r} (choose rgbd or vggt)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scenevggt.pipeline.block import TrackResult
+from scenevggt.block_types import TrackResult
 
 FB_MAX_PX = 1.0
 

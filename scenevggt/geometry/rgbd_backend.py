@@ -17,7 +17,7 @@ import numpy as np
 from data_schemas.records import Frame
 from scenevggt.errors import PipelineError
 
-from .backend import ListPrediction
+from scenevggt.block_types import ListPrediction
 from .config import GeometryConfig
 from .flow_tracks import track_points
 from .rgbd_odometry import OdometryImage, prepare, register

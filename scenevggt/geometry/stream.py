@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_schemas.records import Frame
-from scenevggt.pipeline.block import BlockGeometry
+from scenevggt.block_types import BlockGeometry
 
 from .alignment import apply_delta, reference_delta, robust_delta, scale_extrinsics
 from .backend import GeometryBackend

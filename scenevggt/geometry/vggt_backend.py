@@ -14,9 +14,8 @@ import numpy as np
 
 from data_schemas.records import CameraIntrinsics, Frame
 from scenevggt.errors import ModelError
-from scenevggt.pipeline.block import TrackResult
+from scenevggt.block_types import ListPrediction, TrackResult
 
-from .backend import ListPrediction
 
 
 class VGGTGeometryBackend:

@@ -6,7 +6,7 @@ from typing import Protocol
 
 from data_schemas.records import Frame
 
-from .results import BlockResult
+from scenevggt.block_types import BlockResult
 
 
 class Pipeline(Protocol):

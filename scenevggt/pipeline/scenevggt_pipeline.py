@@ -15,10 +15,13 @@ import numpy as np
 
 from data_schemas.records import Frame
 from scenevggt.config import PipelineConfig
+from scenevggt.block_types import BlockGeometry, BlockResult, FramePose
 from scenevggt.errors import PipelineError
-
-from .block import BlockGeometry
-from .results import BlockResult, FramePose
+from scenevggt.geometry.backends import build_backend
+from scenevggt.geometry.stream import GeometryStream
+from scenevggt.geometry.unproject import unproject
+from scenevggt.geometry.voxel_map import VoxelMap
+from scenevggt.semantics.stage import SemanticStage
 
 
 def set_thread_counts(threads: int) -> None:
@@ -46,18 +49,12 @@ class SceneVGGTPipeline:
             import torch
 
             torch.set_num_threads(max(1, int(config.threads)))
-        from scenevggt.geometry.backends import build_backend
-        from scenevggt.geometry.stream import GeometryStream
-        from scenevggt.geometry.voxel_map import VoxelMap
-
         self.config = config
-        self.backend = backend if backend is not None else build_backend(config, model=model)
+        self.backend = backend if backend is not None else build_backend(config.geometry, config.device, model=model)
         self.geometry = GeometryStream(config.geometry, self.backend)
         self.map = VoxelMap(config.geometry.voxel_size)
         self.semantics = semantic_stage
         if self.semantics is None and config.semantics.segmenter != "none":
-            from scenevggt.semantics.stage import SemanticStage
-
             self.semantics = SemanticStage(config.semantics, seed=config.seed)
         self._block: list[Frame] = []
         self._block_index = 0
@@ -146,8 +143,6 @@ class SceneVGGTPipeline:
 
     def _update_map(self, geometry: BlockGeometry, masks: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """Unproject the block's frames (keyframes were added with their own block) with raw poses."""
-        from scenevggt.geometry.unproject import unproject
-
         cfg = self.config.geometry
         k = geometry.num_keyframes
         pts, cols = [], []

@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from data_schemas.records import Frame
-from scenevggt.pipeline.block import BlockGeometry, TrackResult
+from scenevggt.block_types import BlockGeometry, TrackResult
 
 
 def depth_at_colour(frame: Frame) -> np.ndarray:

@@ -8,7 +8,7 @@ import numpy as np
 
 from data_schemas.records import Frame
 from scenevggt.config import PipelineConfig
-from scenevggt.pipeline.results import BlockResult, FramePose
+from scenevggt.block_types import BlockResult, FramePose
 
 from .oracle import oracle_block
 from .stage import SemanticStage

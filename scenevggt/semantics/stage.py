@@ -18,7 +18,7 @@ from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
-from scenevggt.pipeline.block import BlockGeometry
+from scenevggt.block_types import BlockGeometry
 
 from .config import SemanticsConfig
 from .ego import distance_and_bearing

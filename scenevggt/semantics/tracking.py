@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from scenevggt.pipeline.block import TrackResult
+from scenevggt.block_types import TrackResult
 
 from .masks import InstanceMask, label_image
 from .query_points import grid_query_points
