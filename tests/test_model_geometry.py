@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from scenevggt.errors import ModelError
-from scenevggt.model import (VGGT, PreprocessInfo, VGGTBackend, VGGTConfig, extri_intri_to_pose_encoding,
-                             pil_bicubic_resize, pose_encoding_to_extri_intri, preprocess_images, to_prediction)
+from scenevggt.model import (VGGT, PreprocessInfo, VGGTConfig, extri_intri_to_pose_encoding, infer, pil_bicubic_resize,
+                             pose_encoding_to_extri_intri, preprocess_images, to_prediction)
 from scenevggt.model.pose_encoding import mat_to_quat, quat_to_mat
 from scenevggt.model.testing import stress_init_
 
@@ -150,7 +150,9 @@ def test_backend_end_to_end():
     rng = np.random.default_rng(0)
     frames = [rng.integers(0, 256, (120, 160, 3), dtype=np.uint8) for _ in range(2)]
     queries = np.array([[10.0, 20.0], [80.0, 60.0]])
-    pred = VGGTBackend(model).predict(frames, queries)
+    batch, infos = preprocess_images(frames)
+    out = infer(model, batch, torch.from_numpy(infos[0].to_model(queries).astype(np.float32)))
+    pred = to_prediction(out, infos)
     assert pred.depth.shape == (2, 120, 160) and pred.K.shape == (2, 3, 3)
     np.testing.assert_allclose(pred.tracks[0], queries, atol=1e-3)
     assert np.isfinite(pred.T_world_camera).all()

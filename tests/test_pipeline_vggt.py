@@ -65,7 +65,7 @@ def test_pipeline_runs_end_to_end_and_is_deterministic(frames):
             assert np.isfinite(pa.T_world_camera_smoothed).all()
     # The model only ever sees one list: n + k frames; its cached tokens are one list's.
     assert max(r.diagnostics["block.list_frames"] for r in a) == 6
-    assert pipeline.backend._cache is not None and pipeline.backend._cache[0][-1].shape[1] == 4
+    assert pipeline.backend._cache is not None and pipeline.backend._cache[0].layers[-1].shape[1] == 4
 
 
 def test_weights_are_required():

@@ -7,7 +7,6 @@ query points only exist after segmentation), then they are released: memory stay
 
 from __future__ import annotations
 
-import contextlib
 import time
 
 import numpy as np
@@ -41,15 +40,9 @@ class VGGTGeometryBackend:
         return next(self.model.parameters()).device
 
     def _autocast(self):
-        import torch
+        from scenevggt.model.inference import inference_autocast
 
-        from scenevggt.model.inference import autocast_dtype
-
-        device = self._device()
-        dtype = autocast_dtype(device, self.precision)
-        if dtype == torch.float32:
-            return contextlib.nullcontext()
-        return torch.autocast(device_type=device.type, dtype=dtype)
+        return inference_autocast(self._device(), self.precision)
 
     def predict(self, frames: list[Frame]) -> ListPrediction:
         import torch
@@ -64,24 +57,20 @@ class VGGTGeometryBackend:
             raise ModelError(f"the vggt backend needs one image size per list, got {sorted(shapes)}")
         batch, infos = preprocess_images([f.rgb for f in frames], mode=self.mode)
         model = self.model
-        cfg = model.config
         device = self._device()
         t1 = time.perf_counter()
         with torch.inference_mode(), self._autocast():
-            images = batch.to(device, torch.float32)[None]
-            h, w = images.shape[-2:]
-            layers, start = model.aggregator(images, keep=cfg.needed_layers())
-            layers = [t.float() if t is not None else None for t in layers]
-            with torch.autocast(device.type, enabled=False):
-                pose_enc = model.camera_head(layers[-1], iterations=cfg.camera_iters)[-1]
-                depth, depth_conf = model.depth_head(layers, (h, w), start, frames_chunk_size=cfg.dpt_chunk_size)
+            encoded = model.encode(batch.to(device, torch.float32)[None], keep_all_layers=False)
+            heads = model.predict_heads(encoded, heads=("camera", "depth"))
+        pose_enc, depth, depth_conf = heads["pose_enc"], heads["depth"], heads["depth_conf"]
         if device.type == "cuda":
             torch.cuda.synchronize(device)
         t2 = time.perf_counter()
         pred = to_prediction({"pose_enc": pose_enc, "depth": depth, "depth_conf": depth_conf}, infos,
                              depth_interpolation=self.depth_interpolation)
-        del depth, depth_conf, pose_enc
-        self._cache = (layers, start, (h, w), infos[0]) if model.track_head is not None else None
+        del depth, depth_conf, pose_enc, heads
+        self._cache = (encoded, infos[0]) if model.track_head is not None else None
+        del encoded
         depth_m = np.where(pred.depth > 0, pred.depth, np.nan).astype(np.float32)
         H, W = depth_m.shape[1:]
         intrinsics = [CameraIntrinsics.from_K(K, W, H) for K in pred.K]
@@ -95,12 +84,11 @@ class VGGTGeometryBackend:
             if self._cache is None:
                 raise ModelError("VGGT tracks were asked for after the list's tokens were released "
                                  "(call track before the next block, and keep the track head enabled)")
-            cached_layers, cached_start, hw, info = self._cache
+            encoded_list, info = self._cache
             qm = torch.from_numpy(info.to_model(q).astype(np.float32))[None].to(device)
             with torch.inference_mode(), self._autocast():
-                tracks, vis, conf = model.track_head(cached_layers, hw, cached_start, qm,
-                                                     frames_chunk_size=cfg.dpt_chunk_size)
-            points = info.to_recorded(tracks[-1][0].float().cpu().numpy()).astype(np.float32)
+                tracks, vis, conf = model.track(encoded_list, qm)
+            points = info.to_recorded(tracks[0].float().cpu().numpy()).astype(np.float32)
             return TrackResult(points, vis[0].float().cpu().numpy(), conf[0].float().cpu().numpy())
 
         return ListPrediction(E_camera_world=np.linalg.inv(pred.T_world_camera), depth=depth_m,

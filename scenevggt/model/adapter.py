@@ -20,10 +20,8 @@ import torch.nn.functional as F
 
 from scenevggt.errors import ModelError
 
-from .inference import infer
 from .pose_encoding import pose_encoding_to_extri_intri
-from .preprocess import PreprocessInfo, preprocess_images
-from .vggt import VGGT
+from .preprocess import PreprocessInfo
 
 
 @dataclass
@@ -137,34 +135,3 @@ def to_prediction(outputs: Mapping[str, torch.Tensor | np.ndarray],
             val = val[batch_index] if val.dim() == 3 else val
             setattr(pred, attr, val.detach().to("cpu", torch.float32).numpy())
     return pred
-
-
-class VGGTBackend:
-    """Recorded frames in, VGGTPrediction out: preprocessing, lean inference and conversion in one call."""
-
-    def __init__(self, model: VGGT, *, precision: str = "auto", mode: str = "crop",
-                 depth_interpolation: str = "bilinear", weights_info=None) -> None:
-        self.model = model.eval()
-        self.precision = precision
-        self.mode = mode
-        self.depth_interpolation = depth_interpolation
-        self.weights_info = weights_info
-
-    @classmethod
-    def from_weights(cls, source: str = "facebook/VGGT-1B", config=None, *, device: str = "auto",
-                     aggregator_dtype: torch.dtype | None = None, **kwargs) -> VGGTBackend:
-        from .weights import load_vggt
-
-        if device == "auto":
-            device = "cuda" if torch.cuda.is_available() else "cpu"
-        model, info = load_vggt(source, config, device=device, aggregator_dtype=aggregator_dtype)
-        return cls(model, weights_info=info, **kwargs)
-
-    def predict(self, images: Sequence[np.ndarray], query_points: np.ndarray | None = None) -> VGGTPrediction:
-        """images: uint8 RGB HxWx3 frames (frame 0 is the reference); query_points [N,2] in frame 0's pixels."""
-        batch, infos = preprocess_images(images, mode=self.mode)
-        queries = None
-        if query_points is not None:
-            queries = torch.from_numpy(infos[0].to_model(np.asarray(query_points)).astype(np.float32))
-        out = infer(self.model, batch, queries, precision=self.precision)
-        return to_prediction(out, infos, depth_interpolation=self.depth_interpolation)

@@ -31,7 +31,10 @@ def autocast_dtype(device: torch.device | str, precision: str = "auto") -> torch
     return _PRECISIONS[precision]
 
 
-def _autocast(device: torch.device, dtype: torch.dtype):
+def inference_autocast(device: torch.device | str, precision: str = "auto"):
+    """The autocast context for `precision` on `device` (none for fp32): the one place it is chosen."""
+    device = torch.device(device)
+    dtype = autocast_dtype(device, precision)
     if dtype == torch.float32:
         return contextlib.nullcontext()
     return torch.autocast(device_type=device.type, dtype=dtype)
@@ -41,10 +44,9 @@ def infer(model: VGGT, images: torch.Tensor, query_points: torch.Tensor | None =
           precision: str = "auto", keep_all_layers: bool | None = None) -> dict:
     """Forward pass under inference_mode and autocast; inputs are moved to the model's device."""
     device = next(model.parameters()).device
-    dtype = autocast_dtype(device, precision)
     if model.training:
         model.eval()
-    with torch.inference_mode(), _autocast(device, dtype):
+    with torch.inference_mode(), inference_autocast(device, precision):
         images = images.to(device, torch.float32)
         if query_points is not None:
             query_points = query_points.to(device, torch.float32)
