@@ -17,7 +17,7 @@ import numpy as np
 from .clock import MonotonicClock
 from .errors import SourceError
 from .frames import CapturedFrame, SourceInfo
-from .pacing import Pacer
+from .pacing import FixedRatePacer
 
 _URL = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*://")
 
@@ -57,7 +57,7 @@ class OpenCVSource:
         nominal = float(fps) if (fps and live) else self._file_fps
         self._kind = kind
         self._clock = MonotonicClock() if live else None
-        self._pacer = Pacer(fps if not live else None)  # a file paced at --fps behaves like a live camera
+        self._pacer = FixedRatePacer(fps if not live else None)  # a file paced at --fps behaves like a live camera
         self._start_ns = int(start_time_ns)
         self._index = 0
         self._last_ms = -1.0

@@ -13,7 +13,7 @@ import numpy as np
 
 from .errors import SourceError
 from .frames import CapturedFrame, SourceInfo
-from .pacing import Pacer
+from .pacing import FixedRatePacer
 
 DEFAULT_FPS = 30.0
 
@@ -49,7 +49,7 @@ class SyntheticSource:
         height, width = self._images[0][0].shape[:2]
         self._depth = depth and self._images[0][1] is not None
         self._period_ns = int(round(1e9 / (fps or DEFAULT_FPS)))
-        self._pacer = Pacer(fps)
+        self._pacer = FixedRatePacer(fps)
         self._start = int(start_time_ns)
         self._limit = frames
         self._fail_after = fail_after

@@ -1,11 +1,11 @@
-"""Pacing: absolute deadlines (no drift), loose real-time bounds at --rate 1 / 2."""
+"""Pacing (one Pacer for replay and recorders): absolute deadlines (no drift), loose real-time bounds."""
 
 from __future__ import annotations
 
 import pytest
 
 from replay_testkit import make_input, replay_to
-from scenevggt.replay.pacing import Pacer
+from recorders.pacing import FixedRatePacer, Pacer
 
 
 class FakeClock:
@@ -29,6 +29,22 @@ def test_deadlines_are_absolute_so_overshoot_never_accumulates():
     # every frame is at most one overshoot late; frame 199 is due 1.99 s after the start, not 1.99 s + 200 * 2 ms
     assert max(late) <= 2_000_000
     assert fake.now - start <= 1_990_000_000 + 2_000_000
+
+
+def test_fixed_rate_sources_are_released_at_k_over_fps_without_drift():
+    fake = FakeClock()
+    pacer = FixedRatePacer(25.0, clock=fake.clock, sleep=fake.sleep, spin_ns=0)
+    start = fake.now
+    released = []
+    for _ in range(100):
+        pacer.wait()
+        released.append(fake.now - start)
+    assert released[0] == 0
+    for k, t in enumerate(released):  # frame k at k * 40 ms, at most one 2 ms overshoot late
+        assert k * 40_000_000 <= t <= k * 40_000_000 + 2_000_000
+    unpaced = FixedRatePacer(None, clock=fake.clock, sleep=lambda s: pytest.fail("no fps must not sleep"))
+    for _ in range(3):
+        unpaced.wait()
 
 
 def test_rate_scales_the_schedule_and_zero_does_not_wait():

@@ -38,7 +38,7 @@ from .config_args import built_in_factory
 from .determinism import apply_determinism
 from .input_copy import InputCopier
 from .options import ReplayOptions
-from .pacing import Pacer
+from recorders.pacing import Pacer
 from .provenance import code_version, file_sha256, git_commit, pipeline_name, weights_digest
 
 METADATA_FORMAT = "1"
