@@ -24,7 +24,6 @@ from data_schemas.records import CameraIntrinsics, ImuSample
 from data_schemas.writer import McapWriter, SerializedMessage
 from data_schemas.errors import InputError
 
-from .allocator import reuse_large_buffers
 from .common import progress_bar
 from .image_files import image_size, load_color, load_depth_png, read_bytes
 from .parallel import ordered_map
@@ -105,7 +104,6 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
         raise InputError("the sequence has no colour frames")
     if plan.depth_encoding not in DEPTH_ENCODERS:
         raise ValueError(f"depth encoding must be one of {sorted(DEPTH_ENCODERS)}")
-    reuse_large_buffers()
     stats = WriteStats()
     first = plan.color[0]
     width, height = image_size(read_bytes(first.path, first.label), first.label)

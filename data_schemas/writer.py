@@ -40,17 +40,23 @@ class _ZlibWithFastCrc:
         return getattr(zlib, name)
 
 
-def _use_fast_crc() -> None:
+def use_fast_crc() -> bool:
+    """Give mcap's writer ISA-L's CRC-32 (same values) for this process; True when it is in use.
+
+    A process-wide setting, so it is not done at import: the CLI applies it (`scenevggt.runtime`), and
+    library users may call it. Files are byte-identical either way.
+    """
+    if isinstance(getattr(_mcap_writer, "zlib", None), _ZlibWithFastCrc):
+        return True
     try:
         from isal.isal_zlib import crc32
     except ImportError:  # optional: without it the library's zlib.crc32 is used, same bytes
-        return
+        return False
     probe = b"scenevggt" * 1000
     if getattr(_mcap_writer, "zlib", None) is zlib and crc32(probe, 7) == zlib.crc32(probe, 7):
         _mcap_writer.zlib = _ZlibWithFastCrc(crc32)
-
-
-_use_fast_crc()
+        return True
+    return False
 
 
 @dataclass(frozen=True)

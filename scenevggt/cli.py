@@ -12,6 +12,7 @@ import sys
 
 from scenevggt import __version__
 from scenevggt.errors import ScenevggtError
+from scenevggt.runtime import apply_fast_io_settings
 
 DESCRIPTION = ("Record, convert and deterministically replay RGB(-D) sessions as MCAP, and run SceneVGGT "
                "semantic SLAM on them.")
@@ -38,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    apply_fast_io_settings()
     try:
         return int(args._run(args) or 0)
     except ScenevggtError as exc:
