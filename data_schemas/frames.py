@@ -57,6 +57,20 @@ def decode_color_message(msg, where: str) -> np.ndarray:
     return np.ascontiguousarray(img)
 
 
+# Schemas a reader accepts per input channel: the contract's, plus RawImage colour from other writers.
+_ACCEPTED_SCHEMAS = {T.COLOR_IMAGE: ("foxglove.CompressedImage", "foxglove.RawImage")}
+
+
+def _check_channel_type(path, topic: str, schema_name: str, message_encoding: str) -> None:
+    """A channel of the right name but another type (JSON colour, a PointCloud on the depth topic) is refused
+    by name before its first message is decoded, instead of failing deep in the decoder."""
+    spec = T.spec_for(topic)
+    accepted = _ACCEPTED_SCHEMAS.get(topic, (spec.schema,))
+    if message_encoding != spec.encoding or schema_name not in accepted:
+        raise ContractError(f"{path}: channel {topic} carries {message_encoding} {schema_name or '(no schema)'}, "
+                            f"expected {spec.encoding} {' or '.join(accepted)}")
+
+
 class FrameSource:
     """Iterate the frames of a recording. `len()` is known after construction (first pass)."""
 
@@ -103,11 +117,19 @@ class FrameSource:
         stamps: dict[str, list[int]] = {t: [] for t in wanted}
         self._calib: dict[str, list[tuple[int, CameraIntrinsics]]] = {T.COLOR_CALIBRATION: [], T.DEPTH_CALIBRATION: []}
         self._classes: list[tuple[int, dict[int, str]]] = []
+        checked: set[int] = set()
         for schema, channel, message in self.file._raw_iter(wanted):
+            if channel.id not in checked:
+                _check_channel_type(self.path, channel.topic, schema.name if schema else "", channel.message_encoding)
+                checked.add(channel.id)
             stamps[channel.topic].append(message.log_time)
             if channel.topic in self._calib:
                 msg = self.file._decode(schema, channel, message.data)
-                self._calib[channel.topic].append((message.log_time, decode_calibration(msg)))
+                try:
+                    intr = decode_calibration(msg)
+                except ContractError as exc:
+                    raise ContractError(f"{self.path}: {channel.topic} at t={message.log_time} ns: {exc}") from None
+                self._calib[channel.topic].append((message.log_time, intr))
             elif channel.topic == T.INSTANCE_CLASSES:
                 self._classes.append((message.log_time, decode_instance_classes(self.file._decode(schema, channel,
                                                                                                   message.data))))
@@ -175,18 +197,12 @@ class FrameSource:
         lo, hi = int(self.color_ns[0]) - margin, int(self.color_ns[-1]) + margin
         index = 0
         for msg in self.file.messages(topics, start_ns=max(lo, 0), end_ns=hi):
-            t = msg.log_time_ns
-            if msg.topic == T.COLOR_IMAGE and t in pending:
-                pending[t]["rgb"] = decode_color_message(msg.message, f"{self.path}: colour at t={t} ns")
-            elif msg.topic == T.DEPTH_IMAGE and t in need_depth:
-                pending[need_depth[t]]["depth"] = decode_depth(msg.message)
-            elif msg.topic == T.DEPTH_CONFIDENCE and t in need_depth:
-                pending[need_depth[t]]["confidence"] = decode_confidence(msg.message)
-            elif msg.topic == T.GT_POSE and t in need_gt:
-                for c in need_gt.pop(t):
-                    pending[c]["gt"] = decode_pose(msg.message)
-            elif msg.topic == T.INSTANCE_IMAGE and t in self.instances_at and t in pending:
-                pending[t]["instances"] = decode_instance_image(msg.message)
+            try:
+                self._take(msg, pending, need_depth, need_gt)
+            except ContractError as exc:  # the decoders do not know the file: name it and the message
+                if str(exc).startswith(str(self.path)):
+                    raise
+                raise ContractError(f"{self.path}: {msg.topic} at t={msg.log_time_ns} ns: {exc}") from None
             while pending:
                 c, parts = next(iter(pending.items()))
                 if not self._complete(c, parts):
@@ -199,6 +215,22 @@ class FrameSource:
                 raise ContractError(f"{self.path}: colour message at t={c} ns could not be read")
             yield self._frame(index, c, parts)
             index += 1
+
+    def _take(self, msg, pending: "OrderedDict[int, dict]", need_depth: dict[int, int],
+              need_gt: dict[int, list[int]]) -> None:
+        """File one decoded message under the colour frame(s) waiting for it."""
+        t = msg.log_time_ns
+        if msg.topic == T.COLOR_IMAGE and t in pending:
+            pending[t]["rgb"] = decode_color_message(msg.message, f"{self.path}: colour at t={t} ns")
+        elif msg.topic == T.DEPTH_IMAGE and t in need_depth:
+            pending[need_depth[t]]["depth"] = decode_depth(msg.message)
+        elif msg.topic == T.DEPTH_CONFIDENCE and t in need_depth:
+            pending[need_depth[t]]["confidence"] = decode_confidence(msg.message)
+        elif msg.topic == T.GT_POSE and t in need_gt:
+            for c in need_gt.pop(t):
+                pending[c]["gt"] = decode_pose(msg.message)
+        elif msg.topic == T.INSTANCE_IMAGE and t in self.instances_at and t in pending:
+            pending[t]["instances"] = decode_instance_image(msg.message)
 
     def _complete(self, c: int, parts: dict) -> bool:
         if "rgb" not in parts:

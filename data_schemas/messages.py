@@ -6,6 +6,8 @@ Instance-id images are `mono16` (ids, not depth).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
@@ -169,6 +171,10 @@ def calibration(timestamp_ns: int, frame_id: str, intr: CameraIntrinsics) -> Cam
 def decode_calibration(msg: CameraCalibration) -> CameraIntrinsics:
     if len(msg.K) != 9 or msg.width <= 0 or msg.height <= 0:
         raise ContractError(f"calibration for {msg.frame_id!r} lacks K or image size")
+    fx, fy, cx, cy = msg.K[0], msg.K[4], msg.K[2], msg.K[5]
+    if not all(math.isfinite(v) for v in (fx, fy, cx, cy)) or fx <= 0 or fy <= 0:
+        raise ContractError(f"calibration for {msg.frame_id!r} is impossible: K has fx={fx}, fy={fy}, cx={cx}, "
+                            f"cy={cy} (focal lengths must be finite and > 0, centre finite)")
     return CameraIntrinsics(msg.width, msg.height, msg.K[0], msg.K[4], msg.K[2], msg.K[5],
                             msg.distortion_model or "plumb_bob", tuple(msg.D))
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator
 
+import mcap.stream_reader as _mcap_stream_reader
 import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
@@ -16,6 +17,7 @@ from mcap.records import Channel, MessageIndex, Schema
 from mcap.stream_reader import StreamReader
 
 from .errors import ContractError, McapFormatError
+from .fast_crc import use_fast_crc
 from .json_messages import decode_json
 from .protobuf_classes import PROTOBUF_CLASSES
 
@@ -23,6 +25,12 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 _MAX_INTERVALS = 100_000  # bounded memory for the median interval of long channels
 _REORDER_MESSAGES = 4096  # reorder buffer for files without an index: at most this many messages ...
 _REORDER_BYTES = 64 * 1024 * 1024  # ... and this many payload bytes held
+# What a damaged file makes the library raise: its own errors, short reads, bad lengths (ValueError, also
+# its CRC mismatch), seeks before the start (OSError), and lz4 / zstd refusing a corrupt chunk (RuntimeError,
+# zstd.ZstdError is a subclass of Exception only, caught by name below).
+_DAMAGE = (McapError, struct.error, ValueError, EOFError, OSError, RuntimeError)
+
+use_fast_crc(_mcap_stream_reader)  # every chunk read is CRC-checked
 
 
 @dataclass(frozen=True)
@@ -130,13 +138,16 @@ class McapFile:
             raise McapFormatError(f"{self.path}: empty file, not an MCAP")
         if head != MCAP_MAGIC:
             raise McapFormatError(f"{self.path}: not an MCAP file (bad magic bytes)")
+        if size <= len(MCAP_MAGIC):
+            raise McapFormatError(f"{self.path}: holds only the MCAP magic bytes (no header, no data): "
+                                  f"the writer stopped before writing anything")
         self.truncated = tail != MCAP_MAGIC
         self._summary = None
         if not self.truncated:
             try:
                 with open(self.path, "rb") as f:
-                    self._summary = make_reader(f).get_summary()
-            except (McapError, struct.error, ValueError, EOFError) as exc:
+                    self._summary = make_reader(f, validate_crcs=True).get_summary()
+            except _DAMAGE as exc:
                 raise McapFormatError(f"{self.path}: corrupt MCAP summary ({exc})") from None
 
     @property
@@ -153,7 +164,7 @@ class McapFile:
         try:
             with open(self.path, "rb") as f:
                 return make_reader(f).get_header()
-        except (McapError, struct.error, ValueError, EOFError) as exc:
+        except _DAMAGE as exc:
             raise McapFormatError(f"{self.path}: unreadable MCAP header ({exc})") from None
 
     def attachment_names(self) -> list[str]:
@@ -206,7 +217,7 @@ class McapFile:
                         r[0], r[1] = min(r[0], min(times)), max(r[1], max(times))
             if self.indexed and any(c.message_index_offsets for c in self._summary.chunk_indexes):
                 return {k: (v[0], v[1]) for k, v in ranges.items()}
-        except (McapError, struct.error, ValueError, EOFError, StopIteration):
+        except (*_DAMAGE, StopIteration):
             pass
         ranges = {}
         for _, channel, message in self._raw_iter(None, log_time_order=False):
@@ -226,7 +237,7 @@ class McapFile:
             with open(self.path, "rb") as f:
                 for record in make_reader(f).iter_metadata():
                     out[record.name] = dict(record.metadata)
-        except (McapError, struct.error, ValueError, EOFError):
+        except _DAMAGE:
             pass  # a truncated file has its metadata at the end: there is none to read
         return out
 
@@ -247,7 +258,7 @@ class McapFile:
         count = 0
         try:
             if self.indexed:
-                reader = make_reader(f)
+                reader = make_reader(f, validate_crcs=True)
                 for item in reader.iter_messages(topics=topic_list, log_time_order=log_time_order, **kwargs):
                     count += 1
                     yield item
@@ -255,7 +266,7 @@ class McapFile:
             # No index (crashed writer, unchunked file): the library would sort the whole file in memory.
             # Read linearly; for log-time order, a bounded reorder buffer absorbs local disorder (sensors
             # written a little out of step) and anything further out of order is an error, not a silent sort.
-            stream = NonSeekingReader(f).iter_messages(topics=topic_list, log_time_order=False, **kwargs)
+            stream = NonSeekingReader(f, validate_crcs=True).iter_messages(topics=topic_list, log_time_order=False, **kwargs)
             if not log_time_order:
                 for item in stream:
                     count += 1
@@ -278,7 +289,14 @@ class McapFile:
                 count += 1
                 yield last[1]
                 last = last[0]
-        except (McapError, struct.error, ValueError, EOFError) as exc:
+        except McapFormatError:
+            raise
+        except Exception as exc:  # the library's and its decompressors' errors on damaged bytes (see _DAMAGE)
+            if not isinstance(exc, _DAMAGE) and type(exc).__name__ != "ZstdError":
+                raise
+            if isinstance(exc, _mcap_stream_reader.CRCValidationError):
+                raise McapFormatError(f"{self.path}: corrupt chunk after {count} readable messages ({exc}); "
+                                      f"the file's bytes were damaged after writing") from None
             if self.truncated:
                 raise McapFormatError(f"{self.path}: file is truncated (no MCAP footer; it ends mid-record after "
                                       f"{count} readable messages); run `scenevggt recover` to salvage it") from None
@@ -328,7 +346,11 @@ class McapFile:
         if channel.message_encoding == "protobuf" and schema is not None:
             cls = PROTOBUF_CLASSES.get(schema.name)
             if cls is None:
-                cls = _dynamic_protobuf_class(schema)
+                try:
+                    cls = _dynamic_protobuf_class(schema)
+                except Exception as exc:  # a schema record that is not a FileDescriptorSet
+                    raise ContractError(f"{where}: its schema {schema.name!r} is not a valid protobuf "
+                                        f"FileDescriptorSet ({type(exc).__name__}: {exc})") from None
             try:
                 return cls.FromString(data)
             except Exception as exc:  # protobuf raises DecodeError and friends

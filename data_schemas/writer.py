@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import zlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,6 +18,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 from .atomic import AtomicOutput
 from .errors import OutputError
+from .fast_crc import use_fast_crc
 from .json_messages import JSON_SCHEMAS, encode_json
 from .topics import spec_for
 
@@ -26,31 +26,7 @@ _COMPRESSION = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD, "none"
 LIBRARY = "scenevggt"
 
 
-class _ZlibWithFastCrc:
-    """`zlib` as mcap's writer sees it, with ISA-L's CRC-32 (same values, ~5x faster: PCLMUL).
-
-    With data CRCs on, the library CRCs every chunk twice (uncompressed, and the whole data section); on
-    large images that was ~1 ms of ~10 ms per RGB-D frame. Everything else is the real zlib module.
-    """
-
-    def __init__(self, crc32) -> None:
-        self.crc32 = crc32
-
-    def __getattr__(self, name: str):
-        return getattr(zlib, name)
-
-
-def _use_fast_crc() -> None:
-    try:
-        from isal.isal_zlib import crc32
-    except ImportError:  # optional: without it the library's zlib.crc32 is used, same bytes
-        return
-    probe = b"scenevggt" * 1000
-    if getattr(_mcap_writer, "zlib", None) is zlib and crc32(probe, 7) == zlib.crc32(probe, 7):
-        _mcap_writer.zlib = _ZlibWithFastCrc(crc32)
-
-
-_use_fast_crc()
+use_fast_crc(_mcap_writer)
 
 
 @dataclass(frozen=True)

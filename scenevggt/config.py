@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import os
 import re
 try:
@@ -130,13 +131,18 @@ def _coerce(value: Any, annotation: Any, where: str) -> Any:
     if annotation is float:
         if isinstance(value, bool):
             raise ConfigError(f"{where}: expected a number, got {value!r}")
+        number = None
         if isinstance(value, (int, float)):
-            return float(value)
-        if isinstance(value, str):
+            number = float(value)
+        elif isinstance(value, str):
             try:
-                return float(value)
+                number = float(value)
             except ValueError:
                 pass
+        if number is not None and not math.isfinite(number):
+            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        if number is not None:
+            return number
         raise ConfigError(f"{where}: expected a number, got {value!r}")
     if annotation is str:
         if isinstance(value, str):
@@ -203,6 +209,7 @@ def validate(config: PipelineConfig) -> None:
         raise ConfigError(f"threads must be >= 1, got {config.threads}")
     if not _DEVICE.match(config.device):
         raise ConfigError(f"device must be cpu, cuda, cuda:N or mps, got {config.device!r}")
+    _check_device_present(config.device)
     g, s = config.geometry, config.semantics
     if getattr(g, "block_size", 1) < 1:
         raise ConfigError(f"geometry.block_size must be >= 1, got {g.block_size}")
@@ -221,6 +228,23 @@ def validate(config: PipelineConfig) -> None:
                 raise ConfigError(str(exc)) from None
 
 
+def _check_device_present(device: str) -> None:
+    """A device that is not on this machine fails here, before any input is read or output written."""
+    if device == "cpu":
+        return
+    import torch
+
+    if device == "mps":
+        if not (getattr(torch.backends, "mps", None) and torch.backends.mps.is_available()):
+            raise ConfigError("device mps: not available on this machine")
+        return
+    count = torch.cuda.device_count() if torch.cuda.is_available() else 0
+    index = int(device.partition(":")[2] or 0)
+    if index >= count:
+        have = f"{count} CUDA device(s): cuda:0..cuda:{count - 1}" if count else "no CUDA device"
+        raise ConfigError(f"device {device}: no such device (this machine has {have})")
+
+
 def load_config(path: str | os.PathLike | None = None, *, sets: Iterable[str] = (),
                 overrides: dict[str, Any] | None = None) -> PipelineConfig:
     """Defaults, then the TOML file, then `overrides` ({"geometry.block_size": 5}, None = not given),
@@ -233,7 +257,7 @@ def load_config(path: str | os.PathLike | None = None, *, sets: Iterable[str] = 
                 data = tomllib.load(f)
         except FileNotFoundError:
             raise ConfigError(f"{p}: config file not found") from None
-        except tomllib.TOMLDecodeError as exc:
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise ConfigError(f"{p}: not valid TOML ({exc})") from None
         except OSError as exc:
             raise ConfigError(f"{p}: cannot read config ({exc.strerror})") from None

@@ -82,8 +82,8 @@ class ReplayOptions:
     progress: bool = True
 
     def validate(self) -> None:
-        if self.rate < 0:
-            raise ConfigError(f"--rate must be >= 0 (0 = as fast as possible), got {self.rate}")
+        if not 0 <= self.rate < float("inf"):  # NaN fails this too
+            raise ConfigError(f"--rate must be a finite number >= 0 (0 = as fast as possible), got {self.rate}")
         if self.every < 1:
             raise ConfigError(f"--every must be >= 1, got {self.every}")
         if self.compression not in ("lz4", "zstd", "none"):

@@ -1,0 +1,31 @@
+"""ISA-L's CRC-32 for the mcap library's reader and writer (same values as zlib's, ~5x faster: PCLMUL).
+
+With CRCs on, the library CRCs every chunk it writes or reads; on large images zlib's CRC was ~1 ms of
+~10 ms per RGB-D frame. Everything else the library takes from `zlib` stays the real zlib module.
+"""
+
+from __future__ import annotations
+
+import zlib
+from types import ModuleType
+
+
+class _ZlibWithFastCrc:
+    """`zlib` as an mcap module sees it, with a faster `crc32`."""
+
+    def __init__(self, crc32) -> None:
+        self.crc32 = crc32
+
+    def __getattr__(self, name: str):
+        return getattr(zlib, name)
+
+
+def use_fast_crc(module: ModuleType) -> None:
+    """Give `module` (mcap.writer, mcap.stream_reader) the fast CRC, if ISA-L is installed and agrees."""
+    try:
+        from isal.isal_zlib import crc32
+    except ImportError:  # optional: without it the library's zlib.crc32 is used, same values
+        return
+    probe = b"scenevggt" * 1000
+    if getattr(module, "zlib", None) is zlib and crc32(probe, 7) == zlib.crc32(probe, 7):
+        module.zlib = _ZlibWithFastCrc(crc32)
