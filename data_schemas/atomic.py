@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+from typing import Iterable
 
 from .errors import OutputError
 
@@ -13,12 +14,18 @@ class AtomicOutput:
     """`path` is only ever a complete file: work goes to `tmp_path` until `commit()`."""
 
     def __init__(self, target: str | os.PathLike, force: bool = False,
-                 work_path: str | os.PathLike | None = None) -> None:
+                 work_path: str | os.PathLike | None = None, inputs: Iterable[str | os.PathLike] = ()) -> None:
         """`work_path`: a predictable work file instead of a hidden temporary one (recorders: a crash leaves
-        it for `scenevggt recover`); `discard()` keeps it, since it may hold the only copy of the data."""
+        it for `scenevggt recover`); `discard()` keeps it, since it may hold the only copy of the data.
+        `inputs`: the files this output is made from; a target that is one of them (same path, a symlink or a
+        hard link to it) is refused whatever `force` says, since the rename would destroy the input."""
         self.target = Path(target)
         if self.target.is_dir():
             raise OutputError(f"{self.target}: is a directory, expected an output file path")
+        for source in inputs:
+            if same_file(self.target, source):
+                raise OutputError(f"{self.target}: is the input {source}; write the output to another path "
+                                  f"(an input is never overwritten, even with --force)")
         if self.target.exists() and not force:
             raise OutputError(f"{self.target}: output already exists (use --force to overwrite)")
         parent = self.target.parent if str(self.target.parent) else Path(".")
@@ -40,6 +47,8 @@ class AtomicOutput:
         self.tmp_path = Path(tmp)
 
     def commit(self) -> None:
+        if not self.keep_on_discard:  # mkstemp creates 0600; the output gets the mode any new file would get
+            os.chmod(self.tmp_path, 0o666 & ~current_umask())
         os.replace(self.tmp_path, self.target)
         self.done = True
 
@@ -49,3 +58,36 @@ class AtomicOutput:
                 self.tmp_path.unlink()
             except FileNotFoundError:
                 pass
+
+
+def same_file(a: str | os.PathLike, b: str | os.PathLike) -> bool:
+    """True when both paths exist and are one file (also through symlinks and hard links)."""
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def current_umask() -> int:
+    """The process umask, read without changing it where the OS allows (other threads may be creating files)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def input_files(source: str | os.PathLike) -> list[Path]:
+    """The files an output must not replace: `source` itself, or the files directly inside a source folder."""
+    path = Path(source)
+    if path.is_dir():
+        try:
+            return [p for p in path.iterdir() if p.is_file()]
+        except OSError:
+            return []
+    return [path]

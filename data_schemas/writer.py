@@ -53,12 +53,13 @@ class McapWriter:
     def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *, metadata_name: str = "recording",
                  force: bool = False, compression: str = "lz4", chunk_size: int = 1024 * 1024,
                  channel_metadata: dict[str, dict[str, str]] | None = None,
-                 work_path: str | os.PathLike | None = None) -> None:
+                 work_path: str | os.PathLike | None = None, inputs: tuple[str | os.PathLike, ...] = ()) -> None:
         """`work_path` (recorders): write to this predictable file until close instead of a hidden temporary
-        one, so a crash leaves a file `scenevggt recover` can find; it is kept if the writer aborts."""
+        one, so a crash leaves a file `scenevggt recover` can find; it is kept if the writer aborts.
+        `inputs`: the files converted; the output may not be one of them (see `AtomicOutput`)."""
         if compression not in _COMPRESSION:
             raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, got {compression!r}")
-        self._out = AtomicOutput(path, force=force, work_path=work_path)
+        self._out = AtomicOutput(path, force=force, work_path=work_path, inputs=inputs)
         try:
             self._file = open(self._out.tmp_path, "wb")
         except OSError as exc:

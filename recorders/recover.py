@@ -21,7 +21,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
 from data_schemas import topics as T
-from data_schemas.atomic import AtomicOutput
+from data_schemas.atomic import AtomicOutput, same_file
 from data_schemas.reader import MCAP_MAGIC
 
 from .errors import RecoveryError
@@ -164,7 +164,7 @@ def recover(broken: str | os.PathLike, fixed: str | os.PathLike, *, force: bool 
     with open(broken, "rb") as f:
         if f.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
             raise RecoveryError(f"{broken}: not an MCAP file (bad magic bytes): nothing to recover")
-    if broken.resolve() == fixed.resolve():
+    if broken.resolve() == fixed.resolve() or same_file(broken, fixed):
         raise RecoveryError(f"{fixed}: the output must differ from the broken input")
     report = RecoveryReport(broken, fixed, complete=False, bytes_total=broken.stat().st_size)
     out = AtomicOutput(fixed, force=force)

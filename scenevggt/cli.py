@@ -1,14 +1,18 @@
 """`scenevggt` console script: argument parsing only; each subcommand lives in `scenevggt.commands.<name>`.
 
 A command module defines `HELP`, `add_arguments(parser)` and `run(args) -> int`. User errors
-(`ScenevggtError`) become one line on stderr and exit code 2; Ctrl-C exits 130.
+(`ScenevggtError`) become one line on stderr and exit code 2; Ctrl-C and SIGTERM exit 130 (143), after the
+temporary files of the interrupted write are removed.
 """
 
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
+import signal
 import sys
+import threading
 
 from scenevggt import __version__
 from scenevggt.errors import ScenevggtError
@@ -32,20 +36,48 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like Ctrl-C so the same cleanup runs (temporary outputs removed, partial files finished)."""
+
+
+def _raise_terminated(signum, frame) -> None:
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2
+    previous = None
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         return int(args._run(args) or 0)
     except ScenevggtError as exc:
         print(f"scenevggt {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except Terminated:
+        print(f"scenevggt {args.command}: terminated (SIGTERM)", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print(f"scenevggt {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # a full disk or a vanished folder mid-write: the file and the reason, no traceback
+        if exc.errno not in _ENVIRONMENT_ERRNOS:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"scenevggt {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+# What the machine, not the program, gets wrong while writing or reading: reported as one line, not a traceback.
+_ENVIRONMENT_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.ENOENT, errno.EIO,
+                       errno.EFBIG, errno.ENOTDIR, errno.EISDIR}
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from converters.phone_common import (CLOCK_NOTE, CONFIDENCE_NOTE, POSE_NOTE, Pho
 from data_schemas import CONTRACT_VERSION
 from data_schemas import metadata as M
 from data_schemas import topics as T
+from data_schemas.atomic import input_files
 from data_schemas.records import CameraIntrinsics
 from data_schemas.transforms import pose_matrix
 from data_schemas.writer import McapWriter
@@ -101,7 +102,8 @@ def convert_record3d(source: str | Path, output: str | Path, *, force: bool = Fa
             T.GT_POSE: {"source": POSE_NOTE}, T.GT_TF: {"source": POSE_NOTE},
         }
         depth_frames = confidence_frames = 0
-        with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta) as mcap:
+        with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta,
+                        inputs=input_files(src)) as mcap:
             writer = PhoneCaptureWriter(mcap)
             for k, (index, t) in enumerate(progress(list(zip(archive.frames, stamps)), total=n, desc="record3d")):
                 data = first if k == 0 else archive.color(index)

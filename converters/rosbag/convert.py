@@ -16,6 +16,7 @@ from converters.common import CONVERTER_VERSION, ConversionReport, progress
 from data_schemas import CONTRACT_VERSION
 from data_schemas import metadata as M
 from data_schemas import topics as T
+from data_schemas.atomic import input_files
 from data_schemas.association import associate
 from data_schemas.json_messages import imu_message
 from data_schemas.messages import (DEPTH_METRES, calibration, compressed_image, depth_image_metres,
@@ -240,7 +241,8 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
         dropped: dict[str, int] = {}
         header_fallback = 0
         compressed_size: tuple[int, int] | None = None
-        with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta) as mcap:
+        with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta,
+                        inputs=input_files(bag)) as mcap:
             order = StampOrder(mcap.write)
             calibs = _Calibrations(order)
             color_info, depth_info = plan.color_info, plan.depth_info

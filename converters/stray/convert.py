@@ -19,6 +19,7 @@ from converters.phone_common import (CLOCK_NOTE, CONFIDENCE_NOTE, POSE_NOTE, Pho
 from data_schemas import CONTRACT_VERSION
 from data_schemas import metadata as M
 from data_schemas import topics as T
+from data_schemas.atomic import input_files
 from data_schemas.records import CameraIntrinsics
 from data_schemas.writer import McapWriter
 from scenevggt.errors import InputError
@@ -112,7 +113,8 @@ def convert_stray(source: str | Path, output: str | Path, *, force: bool = False
             f"frame_index / {video.fps:g} Hz (rgb.mp4 frame rate) from 0",
             M.HAS_GROUNDTRUTH: True, M.HAS_IMU: imu is not None and bool(imu.samples),
         })
-        with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta) as mcap:
+        with McapWriter(out, metadata, force=force, compression=compression, channel_metadata=channel_meta,
+                        inputs=input_files(src)) as mcap:
             writer = PhoneCaptureWriter(mcap)
             counts = _write_frames(src, odo, K, kind, convention, video, writer, imu, jpeg_quality, verify)
             decoded, depth_frames, confidence_frames = counts.color, counts.depth, counts.confidence

@@ -130,13 +130,13 @@ def _progress(total: int, enabled: bool):
 
 
 class _StopRequest:
-    """First SIGINT: ask the loop to stop after the current frame; second: KeyboardInterrupt at once.
+    """First SIGINT (or SIGTERM): ask the loop to stop after the current frame; second: KeyboardInterrupt at once.
 
     Only installs itself in the main thread (signal handlers cannot be set elsewhere)."""
 
     def __init__(self) -> None:
         self.requested = False
-        self._previous = None
+        self._previous: dict[int, object] = {}
 
     def _handler(self, signum, frame) -> None:
         if self.requested:
@@ -146,12 +146,13 @@ class _StopRequest:
 
     def __enter__(self) -> "_StopRequest":
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handler)
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
 
 
 def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config: PipelineConfig,
