@@ -5,7 +5,9 @@
 - `.depth`: LZFSE-compressed float32 metres, `dh` x `dw` values row by row (the orientation the file stores,
   portrait on LiDAR iPhones: 192 wide, 256 high); `.conf`: LZFSE-compressed uint8 0/1/2, same size.
 - `fps`; newer files may also carry `frameTimestamps` (uptime seconds per frame), used when present.
-Members are read one at a time: memory stays bounded whatever the file size.
+Members are read one at a time, each capped by what the metadata implies it can hold (a zip bomb, a member
+far larger than its image, is refused from its header before any of it is inflated): memory stays bounded
+whatever the file holds.
 """
 
 from __future__ import annotations
@@ -22,6 +24,9 @@ from scenevggt.errors import InputError
 
 REQUIRED_KEYS = ("K", "w", "h", "dw", "dh", "poses")
 _FRAME = re.compile(r"^rgbd/(\d+)\.jpg$")
+METADATA_MAX_BYTES = 64 * 1024 * 1024  # JSON with K and one pose per frame: ~400k frames
+_MAX_SIDE = 16384  # pixels; phone cameras are far below, and the member caps follow from the sizes
+_SLACK_BYTES = 1024 * 1024  # headers and incompressible worst cases above a member's raw payload
 
 
 @dataclass(frozen=True)
@@ -60,8 +65,8 @@ class R3DArchive:
     def _read_metadata(self) -> R3DMetadata:
         where = f"{self.path}: metadata"
         try:
-            meta = json.loads(self._zip.read("metadata"))
-        except (ValueError, UnicodeDecodeError, zipfile.BadZipFile) as exc:
+            meta = json.loads(self.read("metadata", METADATA_MAX_BYTES))
+        except (ValueError, UnicodeDecodeError) as exc:
             raise InputError(f"{where}: not valid JSON ({exc})") from None
         if not isinstance(meta, dict):
             raise InputError(f"{where}: not a JSON object")
@@ -79,6 +84,8 @@ class R3DArchive:
             raise InputError(f"{where}: poses have shape {poses.shape}, expected N x 7 (qx qy qz qw tx ty tz)")
         if min(width, height, dw, dh) <= 0 or not (K[0, 0] > 0 and K[1, 1] > 0):
             raise InputError(f"{where}: non-positive image size or focal length")
+        if max(width, height, dw, dh) > _MAX_SIDE:
+            raise InputError(f"{where}: image size {width}x{height} / depth {dw}x{dh} above {_MAX_SIDE} pixels a side")
         stamps = meta.get("frameTimestamps")
         if stamps is not None and not isinstance(stamps, list):
             raise InputError(f"{where}: frameTimestamps is not a list")
@@ -88,17 +95,27 @@ class R3DArchive:
     def has(self, name: str) -> bool:
         return name in self._names
 
-    def read(self, name: str) -> bytes:
+    def read(self, name: str, max_bytes: int) -> bytes:
+        """One member, refused when its header declares more than `max_bytes` and read no further than that."""
         try:
-            return self._zip.read(name)
-        except (zipfile.BadZipFile, OSError, KeyError) as exc:
+            info = self._zip.getinfo(name)
+            if info.file_size > max_bytes:
+                raise InputError(f"{self.path}: {name} declares {info.file_size} bytes, more than the "
+                                 f"{max_bytes} its kind can hold here (a damaged or malicious archive)")
+            with self._zip.open(info) as member:
+                data = member.read(max_bytes + 1)
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, KeyError, NotImplementedError, RuntimeError,
+                EOFError, ValueError) as exc:  # also a bad CRC, encryption, an unknown compression method
             raise InputError(f"{self.path}: cannot read {name} ({exc})") from None
+        if len(data) > max_bytes:
+            raise InputError(f"{self.path}: {name} holds more than {max_bytes} bytes")
+        return data
 
     def _lzfse(self, name: str, dtype, count: int) -> np.ndarray:
         import lzfse
 
         try:
-            raw = lzfse.decompress(self.read(name))
+            raw = lzfse.decompress(self.read(name, count * np.dtype(dtype).itemsize + _SLACK_BYTES))
         except lzfse.error as exc:
             detail = str(exc) or "the decoder rejects it"
             raise InputError(f"{self.path}: {name} is not LZFSE-compressed data ({detail})") from None
@@ -128,7 +145,8 @@ class R3DArchive:
         return conf
 
     def color(self, index: int) -> bytes:
-        return self.read(f"rgbd/{index}.jpg")
+        m = self.metadata
+        return self.read(f"rgbd/{index}.jpg", m.width * m.height * 3 + _SLACK_BYTES)
 
     def close(self) -> None:
         self._zip.close()

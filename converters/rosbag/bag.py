@@ -34,16 +34,51 @@ def open_bag(path: str | Path) -> Iterator:
     bag = Path(path)
     if not bag.exists():
         raise InputError(f"{bag}: no such file or folder")
-    store = get_typestore(Stores.ROS1_NOETIC if is_ros1(bag) else Stores.ROS2_HUMBLE)
-    reader = AnyReader([bag], default_typestore=store)
     try:
+        store = get_typestore(Stores.ROS1_NOETIC if is_ros1(bag) else Stores.ROS2_HUMBLE)
+        reader = AnyReader([bag], default_typestore=store)
         reader.open()
-    except Exception as exc:  # rosbags raises several unrelated types (AnyReaderError, ReaderError, ...)
-        raise InputError(f"{bag}: not a readable ROS 1 bag or ROS 2 bag ({type(exc).__name__}: {exc})") from None
+    except Exception as exc:  # rosbags raises several unrelated types (AnyReaderError, ReaderError, OSError, ...)
+        hint = ""
+        if bag.is_dir() and not (bag / "metadata.yaml").is_file():
+            hint = "; a ROS 2 bag is a folder with metadata.yaml"
+        raise InputError(f"{bag}: not a readable ROS 1 bag or ROS 2 bag ({type(exc).__name__}: {exc}){hint}") from None
     try:
-        yield reader
+        yield _CheckedReader(reader, bag)
     finally:
         reader.close()
+
+
+class _CheckedReader:
+    """The AnyReader, with damage found while reading messages (a bit-flipped chunk, a bad record) raised as an
+    InputError naming the bag instead of the library's own exception types."""
+
+    def __init__(self, reader, bag: Path) -> None:
+        self._reader = reader
+        self._bag = bag
+
+    def __getattr__(self, name: str):
+        return getattr(self._reader, name)
+
+    def messages(self, *args, **kwargs) -> Iterator:
+        stream = self._reader.messages(*args, **kwargs)
+        count = 0
+        while True:
+            try:
+                item = next(stream)
+            except StopIteration:
+                return
+            except Exception as exc:
+                raise InputError(f"{self._bag}: damaged bag, unreadable after {count} messages "
+                                 f"({type(exc).__name__}: {exc})") from None
+            count += 1
+            yield item
+
+    def deserialize(self, raw: bytes, msgtype: str):
+        try:
+            return self._reader.deserialize(raw, msgtype)
+        except Exception as exc:
+            raise InputError(f"{self._bag}: a {msgtype} message does not decode ({type(exc).__name__}: {exc})") from None
 
 
 def topics_of(reader) -> list[TopicInfo]:
