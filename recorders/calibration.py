@@ -132,6 +132,9 @@ def _load_opencv(path: Path) -> CalibrationFile:
         wn, hn = fs.getNode("image_width"), fs.getNode("image_height")
         w = None if wn.empty() else wn.real()
         h = None if hn.empty() else hn.real()
+    except (cv2.error, SystemError) as exc:  # a node of the wrong kind (a sequence, a tag OpenCV does not know)
+        detail = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+        raise CalibrationError(f"{path}: not a readable OpenCV calibration file ({detail})") from None
     finally:
         fs.release()
     return CalibrationFile(path, "opencv", _check_K(path, K), _check_distortion(path, dist), "plumb_bob",

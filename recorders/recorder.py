@@ -175,6 +175,33 @@ class SessionRecorder:
                 except queue.Empty:
                     break
 
+    def _discard_empty(self) -> None:
+        """A session that holds no frame is worth nothing to `recover`: remove it, so the rerun is not refused."""
+        s = self.session
+        try:
+            s._writer.abort()
+        except OSError:
+            pass
+        try:
+            os.unlink(s.partial_path)
+        except FileNotFoundError:
+            pass
+
+    def abandon(self) -> None:
+        """The capture side failed before `finish` (a calibration that does not fit the first frame, a second
+        Ctrl-C): stop the writer thread; an empty session is removed, one with frames flushed and kept."""
+        if self.error is None:
+            self._queue.put(_STOP)
+        self._worker.join()
+        self.status.end()
+        if self.session.frames == 0:
+            self._discard_empty()
+        elif self.error is None:
+            try:
+                self.session.flush_if_due(force=True)
+            except OSError:
+                pass
+
     def finish(self, end_reason: str, failure: str | None = None,
                extra_metadata: dict[str, dict[str, str]] | None = None) -> RecordReport:
         """Drain the queue, write the summary, rename into place. Raises if the file could not be finished
@@ -185,16 +212,16 @@ class SessionRecorder:
         self._show(force=True)
         self.status.end()
         s = self.session
+        if self.error is not None and s.frames == 0:
+            self._discard_empty()
+            raise ScenevggtError(f"{s.path}: recording could not start, writing failed "
+                                 f"({type(self.error).__name__}: {self.error}); nothing written")
         if self.error is not None:
             raise ScenevggtError(f"{s.partial_path}: recording stopped, writing failed "
                                  f"({type(self.error).__name__}: {self.error}); what was flushed can be rescued "
                                  f"with `scenevggt recover {s.partial_path} -o {s.path}`")
         if s.frames == 0:
-            s._writer.abort()
-            try:
-                os.unlink(s.partial_path)
-            except FileNotFoundError:
-                pass
+            self._discard_empty()
             raise SourceError(f"{self.info.device}: no frame was captured ({failure or end_reason}); nothing written")
         for name, values in (extra_metadata or {}).items():
             s.add_metadata(name, values)
@@ -264,9 +291,13 @@ def record(source: Source, options: RecordOptions, stop: threading.Event | None 
     """Record `source` until it ends, fails, --duration is reached, or a stop signal arrives."""
     with StopSignals() as signals:
         recorder = SessionRecorder(source.info, options)
-        end_reason, failure = capture_loop(
-            source, signals, stop or signals.event, options.duration_s,
-            failed=lambda: "writer failed" if recorder.failed else None,
-            accept=lambda frame: recorder.offer(frame, block=not source.info.live))
+        try:
+            end_reason, failure = capture_loop(
+                source, signals, stop or signals.event, options.duration_s,
+                failed=lambda: "writer failed" if recorder.failed else None,
+                accept=lambda frame: recorder.offer(frame, block=not source.info.live))
+        except BaseException:
+            recorder.abandon()
+            raise
         report = recorder.finish(end_reason, failure)
     return report

@@ -47,15 +47,32 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true", help="overwrite an existing output (and its .partial)")
 
 
+def check_numbers(args: argparse.Namespace) -> None:
+    """Refuse numbers no capture can use (NaN, negative, zero where a count is needed) before opening anything."""
+    import math
+
+    from scenevggt.errors import ConfigError
+
+    if args.jpeg_quality is not None and not 1 <= args.jpeg_quality <= 100:
+        raise ConfigError(f"--jpeg-quality must be 1..100, got {args.jpeg_quality}")
+    if args.queue < 1:
+        raise ConfigError(f"--queue must be >= 1 frame, got {args.queue}")
+    for flag, value in (("--fps", args.fps), ("--duration", args.duration)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"{flag} must be a finite number > 0, got {value}")
+    for flag, value in (("--width", args.width), ("--height", args.height)):
+        if value is not None and value < 1:
+            raise ConfigError(f"{flag} must be >= 1 pixel, got {value}")
+    if not (math.isfinite(args.start_time) and args.start_time >= 0):
+        raise ConfigError(f"--start-time must be a finite number of seconds >= 0, got {args.start_time}")
+
+
 def record_options(args: argparse.Namespace, output: Path, force: bool):
     from recorders.calibration import load_calibration_file
     from recorders.encoding import ColorCodec
     from recorders.recorder import RecordOptions
 
-    if args.jpeg_quality is not None and not 1 <= args.jpeg_quality <= 100:
-        from scenevggt.errors import ConfigError
-
-        raise ConfigError(f"--jpeg-quality must be 1..100, got {args.jpeg_quality}")
+    check_numbers(args)
     calib = load_calibration_file(args.calibration) if args.calibration else None  # fail before any capture
     codec = ColorCodec("png") if args.png else ColorCodec("jpeg", args.jpeg_quality)
     return RecordOptions(output=output, codec=codec, calibration_file=calib, duration_s=args.duration,
