@@ -40,6 +40,12 @@ def frame_time_ns(index: int) -> int:
     return (index * 1_000_000_000 * 2 + FRAME_RATE_HZ) // (2 * FRAME_RATE_HZ)
 
 
+# Largest entry-wise change orthonormalising may make. The 7-Scenes poses in the fixtures need at most 5.6e-5
+# (KinectFusion's float drift); a scaled or sheared matrix needs far more and would silently become a
+# different rotation, so it is refused instead.
+MAX_ROTATION_CORRECTION = 1e-3
+
+
 def clean_depth(raw: np.ndarray) -> np.ndarray:
     """uint16 mm with 65535 (no data) -> 0, the 16UC1 invalid value."""
     depth = raw.copy()
@@ -55,10 +61,17 @@ def camera_pose(path: Path) -> np.ndarray | None:
     if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0], atol=1e-6):
         raise InputError(f"{path}: last row is {T[3].tolist()}, expected [0, 0, 0, 1]")
     R = T[:3, :3]
-    if abs(np.linalg.det(R)) < 0.5:
-        raise InputError(f"{path}: rotation part is not a rotation (det {np.linalg.det(R):.3f})")
+    det = float(np.linalg.det(R))
+    if det <= 0:
+        raise InputError(f"{path}: rotation part is not a rotation (det {det:.3f}: a reflection or degenerate)")
+    nearest = orthonormalize(R)
+    correction = float(np.abs(R - nearest).max())
+    if correction > MAX_ROTATION_CORRECTION:
+        raise InputError(f"{path}: rotation part is not a rotation (the nearest rotation differs by up to "
+                         f"{correction:.3g} per entry, more than the {MAX_ROTATION_CORRECTION:g} KinectFusion drift "
+                         f"explains: scaled or sheared)")
     out = np.eye(4)
-    out[:3, :3] = orthonormalize(R)
+    out[:3, :3] = nearest
     out[:3, 3] = T[:3, 3]
     return out
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 HELP = "print a replay output's free-seat answer (e.g. 'free chair 2.3 m ahead, 20 deg left')"
 
@@ -17,6 +18,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from scenevggt.semantics.seat_answers_file import answer_at, format_answer
 
+    if args.at is not None and not math.isfinite(args.at):
+        from scenevggt.errors import ConfigError
+
+        raise ConfigError(f"--at must be a finite time in seconds, got {args.at}")
     answer = answer_at(args.file, at_s=args.at, at_ns=args.at_ns)
     print(format_answer(answer))
     return 0

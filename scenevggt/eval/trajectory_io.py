@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
@@ -36,9 +37,14 @@ def read_tum(path: str | os.PathLike) -> Trajectory:
         if len(parts) != 8:
             raise InputError(f"{path}:{number}: expected 8 values 't tx ty tz qx qy qz qw', got {len(parts)}")
         try:
-            rows.append([float(v) for v in parts])
+            values = [float(v) for v in parts]
         except ValueError:
             raise InputError(f"{path}:{number}: not a number in {line!r}") from None
+        if not all(math.isfinite(v) for v in values):
+            raise InputError(f"{path}:{number}: NaN or infinite value in {line!r}")
+        if math.hypot(*values[4:8]) < 1e-9:
+            raise InputError(f"{path}:{number}: quaternion qx qy qz qw is zero, not a rotation")
+        rows.append(values)
     if not rows:
         raise InputError(f"{path}: no poses in TUM trajectory file")
     a = np.array(rows, dtype=np.float64)
@@ -66,8 +72,11 @@ def read_mcap_trajectory(path: str | os.PathLike, topic: str) -> Trajectory:
         raise InputError(f"{file.path}: no pose channel {topic} (the file has: {have})")
     stamps, poses = [], []
     for msg in file.messages([topic]):
+        pose = decode_pose(msg.message)
+        if not np.all(np.isfinite(pose)):
+            raise InputError(f"{file.path}: {topic} at t={msg.log_time_ns} ns: pose has NaN or infinite values")
         stamps.append(msg.log_time_ns)
-        poses.append(decode_pose(msg.message))
+        poses.append(pose)
     if not poses:
         raise InputError(f"{file.path}: pose channel {topic} has no messages")
     return Trajectory.from_matrices(np.array(stamps, dtype=np.float64) / 1e9, np.array(poses), name=file.path.name)
