@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import os
 import re
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,6 +71,13 @@ def _download(repo_id: str, cache_dir: str | None) -> Path:
         raise CheckpointError(f"huggingface_hub is needed to fetch {repo_id}; or pass a local file") from exc
     errors = []
     for local_only in (True, False):
+        if not local_only and os.environ.get("HF_HUB_OFFLINE", "0") in ("0", "", "false", "False"):
+            problem = _hub_unreachable()
+            if problem:  # the hub client would spend most of a minute in retries: say so now
+                raise CheckpointError(
+                    f"weights {repo_id!r} are not in the local hub cache and the hub is unreachable ({problem}). "
+                    f"Download model.safetensors (https://huggingface.co/{repo_id}) on a machine with network "
+                    f"and pass its local path with --weights, or set HF_HUB_OFFLINE=1 to use only the cache.")
         for name in HUB_FILENAMES:
             try:
                 return Path(hf_hub_download(repo_id, name, cache_dir=cache_dir, local_files_only=local_only))
@@ -82,6 +90,42 @@ def _download(repo_id: str, cache_dir: str | None) -> Path:
         f"({'; '.join(errors[-2:])}). If this machine is offline, download model.safetensors "
         f"(https://huggingface.co/{repo_id}) elsewhere and pass its local path instead of the hub id."
     )
+
+
+HUB_CONNECT_TIMEOUT_S = 3.0
+_SHOWN = 3  # keys listed per kind of mismatch
+
+
+def _hub_unreachable(timeout_s: float = HUB_CONNECT_TIMEOUT_S) -> str | None:
+    """Why a TCP connection to the hub (or the HTTPS proxy, when one is set) cannot be opened within
+    `timeout_s`, or None when it can. Offline machines fail this in seconds instead of ~50 s of retries."""
+    import socket
+    from urllib.parse import urlparse
+
+    try:
+        from huggingface_hub import constants
+        endpoint = constants.ENDPOINT
+    except (ImportError, AttributeError):  # pragma: no cover - huggingface_hub is a dependency
+        endpoint = "https://huggingface.co"
+    proxy = os.environ.get("HTTPS_PROXY") or os.environ.get("https_proxy")
+    url = urlparse(proxy if proxy and endpoint.startswith("https") else endpoint)
+    host = url.hostname or "huggingface.co"
+    port = url.port or (443 if url.scheme == "https" else 80)
+    result: list[str | None] = []
+
+    def probe() -> None:  # in a thread: name resolution has no timeout of its own
+        try:
+            socket.create_connection((host, port), timeout=timeout_s).close()
+            result.append(None)
+        except TimeoutError:
+            result.append(f"no answer from {host}:{port} within {timeout_s:g} s")
+        except OSError as exc:
+            result.append(f"cannot connect to {host}:{port}: {exc.strerror or type(exc).__name__}")
+
+    worker = threading.Thread(target=probe, name="hub-probe", daemon=True)
+    worker.start()
+    worker.join(timeout_s + 0.5)
+    return result[0] if result else f"no answer from {host}:{port} within {timeout_s:g} s (name lookup)"
 
 
 def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
@@ -108,8 +152,10 @@ def read_state_dict(path: str | os.PathLike) -> dict[str, torch.Tensor]:
     return dict(obj)
 
 
-def check_state_dict(model: torch.nn.Module, state: Mapping[str, torch.Tensor]) -> None:
-    """Raise CheckpointError naming every missing, unexpected or mis-shaped key."""
+def check_state_dict(model: torch.nn.Module, state: Mapping[str, torch.Tensor],
+                     path: str | os.PathLike | None = None) -> None:
+    """Raise CheckpointError naming the file, how many keys are missing, unexpected or mis-shaped, and the
+    first few of each (a whole list of a mismatched 1B model is several KB on one line)."""
     expected = {k: tuple(v.shape) for k, v in model.state_dict().items()}
     missing = [k for k in expected if k not in state]
     unexpected = [k for k in state if k not in expected]
@@ -119,9 +165,11 @@ def check_state_dict(model: torch.nn.Module, state: Mapping[str, torch.Tensor]) 
         parts = []
         for title, items in (("missing keys", missing), ("unexpected keys", unexpected), ("shape mismatches", wrong)):
             if items:
-                shown = ", ".join(items[:20]) + (f", ... ({len(items) - 20} more)" if len(items) > 20 else "")
+                shown = ", ".join(items[:_SHOWN]) + (f", ... ({len(items) - _SHOWN} more)" if len(items) > _SHOWN else "")
                 parts.append(f"{len(items)} {title}: {shown}")
-        raise CheckpointError("checkpoint does not fit the model configuration; " + "; ".join(parts))
+        where = f"{path}: " if path is not None else ""
+        raise CheckpointError(f"{where}checkpoint does not fit the model configuration: {'; '.join(parts)}; "
+                              f"check that --weights is a VGGT checkpoint for this config (see --help)")
 
 
 def load_weights(model: VGGT, source: str | os.PathLike, *, aggregator_dtype: torch.dtype | None = None,
@@ -132,7 +180,7 @@ def load_weights(model: VGGT, source: str | os.PathLike, *, aggregator_dtype: to
     """
     path = resolve_checkpoint(source, cache_dir)
     state = read_state_dict(path)
-    check_state_dict(model, state)
+    check_state_dict(model, state, path)
     on_meta = any(p.is_meta for p in model.parameters())
     if aggregator_dtype is not None:
         state = {k: (v.to(aggregator_dtype) if k.startswith("aggregator.") and v.is_floating_point() else v)
