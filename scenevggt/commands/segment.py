@@ -60,14 +60,19 @@ def run(args: argparse.Namespace) -> int:
     import os
 
     from data_schemas.reader import McapFile
-    from scenevggt.errors import OutputError
+    from scenevggt.errors import OutputError, ScenevggtError
 
     config = config_from_args(args)
     McapFile(args.input)  # a missing or broken input fails before a model is loaded
     if os.path.exists(args.output) and not args.force:
         raise OutputError(f"{args.output}: exists (use --force to overwrite)")
     segmenter = make_segmenter(config)
-    report = segment_recording(args.input, args.output, segmenter, config, force=args.force,
-                               compression=args.compression)
+    try:
+        report = segment_recording(args.input, args.output, segmenter, config, force=args.force,
+                                   compression=args.compression)
+    except ScenevggtError as exc:  # a segmenter's complaint about a frame: say which file it is about
+        if str(args.input) in str(exc) or str(args.output) in str(exc):
+            raise
+        raise type(exc)(f"{args.input}: {exc}") from None
     print(report.text(), file=sys.stdout)
     return 0
