@@ -115,7 +115,7 @@ def _scan(path: Path):
         state["stop"] = f"unreadable record after byte {state['good_end']} ({type(exc).__name__})"
     finally:
         f.close()
-        yield None, state
+    yield None, state  # not inside `finally`: a generator closed early must not yield again
 
 
 class _Copier:
@@ -219,6 +219,9 @@ def recover(broken: str | os.PathLike, fixed: str | os.PathLike, *, force: bool 
                                   json.dumps(values, sort_keys=True, indent=1).encode())
             writer.finish()
         out.commit()
+    except OSError as exc:  # a full disk, a folder that went away: the file and the reason, nothing left behind
+        out.discard()
+        raise RecoveryError(f"{fixed}: cannot write the recovered file ({exc.strerror or exc})") from None
     except BaseException:
         out.discard()
         raise

@@ -67,7 +67,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # a full disk or a vanished folder mid-write: the file and the reason, no traceback
         if exc.errno not in _ENVIRONMENT_ERRNOS:
             raise
-        where = f"{exc.filename}: " if exc.filename else ""
+        culprit = exc.filename or getattr(args, "output", None) or getattr(args, "output_opt", None)
+        where = f"{culprit}: " if culprit else ""
         print(f"scenevggt {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     finally:
