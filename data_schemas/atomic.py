@@ -39,8 +39,9 @@ class AtomicOutput:
                 raise OutputError(f"{self.tmp_path}: work file already exists (left by an interrupted run? "
                                   f"`scenevggt recover` it or remove it, or use --force)")
             return
+        _remove_stale_temporaries(parent, self.target.name)
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{self.target.name}.", suffix=".tmp", dir=parent)
+            fd, tmp = tempfile.mkstemp(prefix=f".{self.target.name}.{os.getpid()}.", suffix=".tmp", dir=parent)
         except OSError as exc:
             raise OutputError(f"{self.target}: cannot write output ({exc.strerror})") from None
         os.close(fd)
@@ -91,3 +92,36 @@ def input_files(source: str | os.PathLike) -> list[Path]:
         except OSError:
             return []
     return [path]
+
+
+def _remove_stale_temporaries(folder: Path, name: str) -> None:
+    """Temporary files for the same target left by a process that no longer runs (killed with -9, power loss).
+
+    Their owner can never finish them, and the run starting now writes the same target again from its
+    inputs, so they are removed. A recorder's `.partial` is not of this kind and is never touched here.
+    """
+    prefix = f".{name}."
+    try:
+        candidates = [p for p in folder.iterdir() if p.name.startswith(prefix) and p.name.endswith(".tmp")]
+    except OSError:
+        return
+    for path in candidates:
+        pid_text = path.name[len(prefix):].split(".", 1)[0]
+        if not pid_text.isdigit() or _process_alive(int(pid_text)):
+            continue
+        try:
+            path.unlink()
+        except OSError:
+            pass
+
+
+def _process_alive(pid: int) -> bool:
+    if pid <= 0:
+        return True  # not a pid we wrote: leave the file alone
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True
+    return True

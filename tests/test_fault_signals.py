@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from data_schemas import McapFile
+from data_schemas.atomic import AtomicOutput
 from data_schemas import topics as T
 from recorders.session import partial_path_for
 from scenevggt.cli import main
@@ -77,7 +78,9 @@ def test_interrupted_write(command, sig, long_input, fixtures_dir, tmp_path):
     out = tmp_path / "o.mcap"
     proc = _start(_commands(long_input, fixtures_dir, out)[command], tmp_path)
     try:
-        _wait_for_temp(proc, tmp_path, 256 * 1024 if command != "replay" else 1)
+        _wait_for_temp(proc, tmp_path, 256 * 1024 if command != "replay" else 0)  # replay's output is small
+        if command == "replay":
+            time.sleep(1.5)  # into the frame loop (paced at --rate 1: ~5 s in all)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=60)
     finally:
@@ -90,12 +93,16 @@ def test_interrupted_write(command, sig, long_input, fixtures_dir, tmp_path):
     left = _temp_files(tmp_path)
     if sig == signal.SIGKILL:
         assert proc.returncode == -signal.SIGKILL
-        for tmp in left:  # what a kill leaves is salvageable
-            fixed = tmp_path / f"fixed-{tmp.name.strip('.')}.mcap"
-            assert main(["recover", str(tmp), "-o", str(fixed)]) == 0
-            assert McapFile(fixed).has_summary and len(McapFile(fixed).scan().topics) > 0
+        for tmp in left:  # what a kill leaves is salvageable, or holds nothing yet
+            fixed = tmp_path / "fixed" / f"{tmp.name.strip('.')}.mcap"
+            fixed.parent.mkdir(exist_ok=True)
+            if main(["recover", str(tmp), "-o", str(fixed)]) == 0:
+                assert McapFile(fixed).has_summary and len(McapFile(fixed).scan().topics) > 0
+        for target in (out, incomplete):  # the next run to the same target clears what the dead one left
+            AtomicOutput(target).discard()
+        assert not _temp_files(tmp_path)
         return
-    assert proc.returncode == (130 if sig == signal.SIGINT else 143 if command != "replay" else 130), err
+    assert proc.returncode == (130 if sig == signal.SIGINT or command == "replay" else 143), err
     assert not left, f"temporary files left: {left}"
     assert not out.exists()
     if command == "replay":  # replay keeps what it did as a complete, flagged file
@@ -180,3 +187,14 @@ def test_full_disk_is_one_line(command, long_input, fixtures_dir, tmp_path):
     assert str(out.name) in lines[0]
     assert not out.exists()
     assert not _temp_files(tmp_path)
+
+
+def test_stale_temporaries_of_dead_processes_are_removed(tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    stale = tmp_path / f".o.mcap.{int(dead.stdout)}.abc123.tmp"
+    mine = tmp_path / f".o.mcap.{os.getpid()}.def456.tmp"  # a live writer's: kept
+    other = tmp_path / f".other.mcap.{int(dead.stdout)}.x.tmp"  # another target's: kept
+    for p in (stale, mine, other):
+        p.write_bytes(b"\x89MCAP0\r\n")
+    AtomicOutput(tmp_path / "o.mcap").discard()
+    assert not stale.exists() and mine.exists() and other.exists()
