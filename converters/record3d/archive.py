@@ -13,6 +13,7 @@ whatever the file holds.
 from __future__ import annotations
 
 import json
+import math
 import re
 import zipfile
 from dataclasses import dataclass
@@ -84,6 +85,10 @@ class R3DArchive:
             raise InputError(f"{where}: poses have shape {poses.shape}, expected N x 7 (qx qy qz qw tx ty tz)")
         if min(width, height, dw, dh) <= 0 or not (K[0, 0] > 0 and K[1, 1] > 0):
             raise InputError(f"{where}: non-positive image size or focal length")
+        if not np.all(np.isfinite(K)):
+            raise InputError(f"{where}: K has NaN or infinite values")
+        if fps is not None and not (math.isfinite(fps) and fps > 0):
+            raise InputError(f"{where}: fps must be a finite number > 0, got {fps}")
         if max(width, height, dw, dh) > _MAX_SIDE:
             raise InputError(f"{where}: image size {width}x{height} / depth {dw}x{dh} above {_MAX_SIDE} pixels a side")
         stamps = meta.get("frameTimestamps")
