@@ -59,10 +59,13 @@ def run(args: argparse.Namespace) -> int:
 
     import os
 
+    from data_schemas.atomic import same_file
     from data_schemas.reader import McapFile
     from scenevggt.errors import OutputError, ScenevggtError
 
     config = config_from_args(args)
+    if same_file(args.input, args.output):  # also through a symlink or a hard link
+        raise OutputError(f"{args.output}: is the input {args.input}; write the output to another path")
     McapFile(args.input)  # a missing or broken input fails before a model is loaded
     if os.path.exists(args.output) and not args.force:
         raise OutputError(f"{args.output}: exists (use --force to overwrite)")

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from data_schemas import topics as T
+from data_schemas.atomic import same_file
 from data_schemas.frames import FrameSource
 from data_schemas.outputs import ObjectSceneEncoder, write_block_result
 from data_schemas.reader import McapFile
@@ -71,7 +72,7 @@ def _check_target(target: Path, input_path: Path, force: bool) -> None:
         raise OutputError(f"{target}: is a directory, expected an output file path")
     if target.exists() and not force:
         raise OutputError(f"{target}: output already exists (use --force to overwrite)")
-    if target.exists() and target.resolve() == input_path.resolve():
+    if target.exists() and (target.resolve() == input_path.resolve() or same_file(target, input_path)):
         raise OutputError(f"{target}: the output would overwrite the input")
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
