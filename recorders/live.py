@@ -179,6 +179,10 @@ def run_live(source: Source, pipeline, write_result: WriteResult, *, record: Rec
 
         try:
             end_reason, failure = capture_loop(source, signals, stop or signals.event, duration_s, failed, accept)
+        except BaseException:
+            if recorder is not None:  # an empty session is removed, one with frames flushed for `recover`
+                recorder.abandon()
+            raise
         finally:
             slot.close()
             worker.join()

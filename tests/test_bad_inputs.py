@@ -567,6 +567,31 @@ OTHER_CASES = {
 }
 
 
+def _live(*flags: str, names: tuple[str, ...] | None = None, calib: str | None = None):
+    def build(b, d):
+        out, session = d / "out" / "live.mcap", d / "out" / "session.mcap"
+        extra = list(flags)
+        culprit = names
+        if calib is not None:
+            cal = _write(d / "in" / "cam.yaml", calib.encode())
+            extra += ["--calibration", str(cal)]
+            culprit = (str(cal),)
+        return Case(["live", "synthetic:16x16", "-o", str(out), "--record", str(session), "--quiet", "--duration",
+                     "0.3", "--pipeline", "replay_testkit:make_pipeline", *extra], culprit, out,
+                    extra_inputs=[])
+    return build
+
+
+LIVE_CASES = {
+    "live-calib-aspect": _live(calib=ROS_640),
+    "live-calib-python-tag": _live(calib=f"%YAML:1.0\n---\ncamera_matrix: {PY_TAG}\n"),
+    "live-queue-negative": _live("--queue", "-5", names=("--queue",)),
+    "live-fps-nan": _live("--fps", "nan", names=("--fps",)),
+    "live-rate-of-config-nan": _live("--set", "geometry.voxel_size=nan", names=("geometry.voxel_size",)),
+    "live-device-cuda99": _live("--device", "cuda:99", names=("cuda:99",)),
+}
+
+
 def _calib_binary(d: Path) -> Case:
     cal = _write(d / "in" / "cam.yaml", b"\x00\xff\xfe" * 100)
     out = d / "out" / "r.mcap"
@@ -582,14 +607,14 @@ def _tum_garbage(d: Path) -> Case:
 
 
 CASES: dict[str, Callable[[Path, Path], Case]] = {**_mcap_cases(), **FLAG_CASES, **EVAL_CASES, **R3D_CASES,
-                                                  **BAG_CASES, **SEVEN_CASES, **OTHER_CASES}
+                                                  **BAG_CASES, **SEVEN_CASES, **OTHER_CASES, **LIVE_CASES}
 
 
 def test_corpus_is_large_and_covers_every_command():
     assert len(CASES) >= 150
     commands = {name.split("-")[0] for name in CASES}
     assert {"replay", "segment", "diff", "eval", "info", "seats", "recover", "r3d", "bag", "7s", "tum", "stray",
-            "synth", "record"} <= commands
+            "synth", "record", "live"} <= commands
 
 
 # --- the check --------------------------------------------------------------------------------------------
