@@ -266,7 +266,8 @@ class McapFile:
             # No index (crashed writer, unchunked file): the library would sort the whole file in memory.
             # Read linearly; for log-time order, a bounded reorder buffer absorbs local disorder (sensors
             # written a little out of step) and anything further out of order is an error, not a silent sort.
-            stream = NonSeekingReader(f, validate_crcs=True).iter_messages(topics=topic_list, log_time_order=False, **kwargs)
+            stream = NonSeekingReader(f, validate_crcs=True).iter_messages(topics=topic_list, log_time_order=False,
+                                                                           **kwargs)
             if not log_time_order:
                 for item in stream:
                     count += 1

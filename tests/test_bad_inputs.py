@@ -30,7 +30,6 @@ from mcap_protobuf.schema import build_file_descriptor_set
 from data_schemas import McapFile
 from data_schemas import topics as T
 from data_schemas.messages import calibration, compressed_image, pose_in_frame, raw_image
-from data_schemas.records import CameraIntrinsics
 from data_schemas.writer import McapWriter
 from replay_testkit import INTRINSICS, PERIOD_NS, T0_NS, gt_pose, make_input
 from scenevggt.cli import main
@@ -108,7 +107,8 @@ def _raw_mcap(dst: Path, color: tuple[str, str, bytes, str, bytes] | None, calib
         w = Writer(f)
         w.start()
         c = calib or calibration(T0_NS, T.CAMERA_FRAME, INTRINSICS)
-        sid = w.register_schema(c.DESCRIPTOR.full_name, "protobuf", build_file_descriptor_set(type(c)).SerializeToString())
+        descriptor = build_file_descriptor_set(type(c)).SerializeToString()
+        sid = w.register_schema(c.DESCRIPTOR.full_name, "protobuf", descriptor)
         cid = w.register_channel(T.COLOR_CALIBRATION, "protobuf", sid)
         w.add_message(cid, T0_NS, c.SerializeToString(), T0_NS)
         if color is not None:
@@ -499,12 +499,21 @@ SEVEN_CASES = {
     "7s-pose-text": _seven("not a pose\n"),
     "7s-bad-last-row": _seven("1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 1 1\n"),
     "7s-missing-depth": _seven(remove="frame-000001.depth.png"),
-    "7s-missing-folder": lambda b, d: Case(["convert", "7scenes", str(d / "in" / "nope"), "-o",
-                                            str(d / "out" / "o.mcap")], (str(d / "in" / "nope"),), d / "out" / "o.mcap"),
+    "7s-missing-folder": lambda b, d: _missing_folder(d, "7scenes"),
 }
 
 
 # --- other converters, synth, record ----------------------------------------------------------------------
+def _missing_folder(d: Path, fmt: str) -> Case:
+    src, out = d / "in" / "nope", d / "out" / "o.mcap"
+    return Case(["convert", fmt, str(src), "-o", str(out)], (str(src),), out)
+
+
+def _empty_folder(d: Path, fmt: str) -> Case:
+    src, out = _mkdir(d / "in" / "empty"), d / "out" / "o.mcap"
+    return Case(["convert", fmt, str(src), "-o", str(out)], (str(src),), out)
+
+
 def _calibration_case(text: str):
     def build(b, d):
         cal = _write(d / "in" / "cam.yaml", text.encode())
@@ -527,17 +536,11 @@ def _record_with(*flags: str, names: tuple[str, ...]):
 
 
 OTHER_CASES = {
-    "tum-missing-folder": lambda b, d: Case(["convert", "tum", str(d / "in" / "nope"), "-o", str(d / "out" / "o.mcap")],
-                                            (str(d / "in" / "nope"),), d / "out" / "o.mcap"),
-    "tum-empty-folder": lambda b, d: Case(["convert", "tum", str(_mkdir(d / "in" / "empty")), "-o",
-                                           str(d / "out" / "o.mcap")], (str(d / "in" / "empty"),), d / "out" / "o.mcap"),
+    "tum-missing-folder": lambda b, d: _missing_folder(d, "tum"),
+    "tum-empty-folder": lambda b, d: _empty_folder(d, "tum"),
     "tum-garbage-lists": lambda b, d: _tum_garbage(d),
-    "stray-missing-folder": lambda b, d: Case(["convert", "stray", str(d / "in" / "nope"), "-o",
-                                               str(d / "out" / "o.mcap")], (str(d / "in" / "nope"),),
-                                              d / "out" / "o.mcap"),
-    "stray-empty-folder": lambda b, d: Case(["convert", "stray", str(_mkdir(d / "in" / "empty")), "-o",
-                                             str(d / "out" / "o.mcap")], (str(d / "in" / "empty"),),
-                                            d / "out" / "o.mcap"),
+    "stray-missing-folder": lambda b, d: _missing_folder(d, "stray"),
+    "stray-empty-folder": lambda b, d: _empty_folder(d, "stray"),
     "synth-output-exists": lambda b, d: Case(["synth", "-o", str(_write(d / "in" / "s.mcap", b"keep")), "--frames",
                                               "2", "--width", "32", "--height", "24"], (str(d / "in" / "s.mcap"),)),
     "synth-output-folder-missing": lambda b, d: Case(["synth", "-o", str(d / "out" / "nope" / "s.mcap"), "--frames",

@@ -78,7 +78,8 @@ class _CheckedReader:
         try:
             return self._reader.deserialize(raw, msgtype)
         except Exception as exc:
-            raise InputError(f"{self._bag}: a {msgtype} message does not decode ({type(exc).__name__}: {exc})") from None
+            raise InputError(f"{self._bag}: a {msgtype} message does not decode "
+                             f"({type(exc).__name__}: {exc})") from None
 
 
 def topics_of(reader) -> list[TopicInfo]:

@@ -69,7 +69,8 @@ def generate_synthetic_tum(path: str | os.PathLike, config: SynthConfig = SynthC
         intr = dintr = None
         for frame in iter_synthetic_frames(config, threads=threads):
             stamp = tum_stamp(frame.timestamp_ns)
-            for kind, image in (("rgb", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR)), ("depth", tum_depth_png(frame.depth))):
+            images = (("rgb", cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR)), ("depth", tum_depth_png(frame.depth)))
+            for kind, image in images:
                 if not cv2.imwrite(str(work / kind / f"{stamp}.png"), image, PNG_PARAMS):  # False, not an exception
                     raise OutputError(f"{target}: cannot write {kind}/{stamp}.png (disk full or not writable)")
             rgb_lines.append(f"{stamp} rgb/{stamp}.png")

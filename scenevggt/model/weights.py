@@ -165,7 +165,8 @@ def check_state_dict(model: torch.nn.Module, state: Mapping[str, torch.Tensor],
         parts = []
         for title, items in (("missing keys", missing), ("unexpected keys", unexpected), ("shape mismatches", wrong)):
             if items:
-                shown = ", ".join(items[:_SHOWN]) + (f", ... ({len(items) - _SHOWN} more)" if len(items) > _SHOWN else "")
+                more = f", ... ({len(items) - _SHOWN} more)" if len(items) > _SHOWN else ""
+                shown = ", ".join(items[:_SHOWN]) + more
                 parts.append(f"{len(items)} {title}: {shown}")
         where = f"{path}: " if path is not None else ""
         raise CheckpointError(f"{where}checkpoint does not fit the model configuration: {'; '.join(parts)}; "
