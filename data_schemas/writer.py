@@ -8,11 +8,9 @@ from __future__ import annotations
 
 import json
 import os
-import zlib
 from dataclasses import dataclass
 from typing import Any
 
-import mcap.writer as _mcap_writer
 from google.protobuf.message import Message
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
@@ -26,37 +24,6 @@ _COMPRESSION = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD, "none"
 LIBRARY = "scenevggt"
 
 
-class _ZlibWithFastCrc:
-    """`zlib` as mcap's writer sees it, with ISA-L's CRC-32 (same values, ~5x faster: PCLMUL).
-
-    With data CRCs on, the library CRCs every chunk twice (uncompressed, and the whole data section); on
-    large images that was ~1 ms of ~10 ms per RGB-D frame. Everything else is the real zlib module.
-    """
-
-    def __init__(self, crc32) -> None:
-        self.crc32 = crc32
-
-    def __getattr__(self, name: str):
-        return getattr(zlib, name)
-
-
-def use_fast_crc() -> bool:
-    """Give mcap's writer ISA-L's CRC-32 (same values) for this process; True when it is in use.
-
-    A process-wide setting, so it is not done at import: the CLI applies it (`scenevggt.runtime`), and
-    library users may call it. Files are byte-identical either way.
-    """
-    if isinstance(getattr(_mcap_writer, "zlib", None), _ZlibWithFastCrc):
-        return True
-    try:
-        from isal.isal_zlib import crc32
-    except ImportError:  # optional: without it the library's zlib.crc32 is used, same bytes
-        return False
-    probe = b"scenevggt" * 1000
-    if getattr(_mcap_writer, "zlib", None) is zlib and crc32(probe, 7) == zlib.crc32(probe, 7):
-        _mcap_writer.zlib = _ZlibWithFastCrc(crc32)
-        return True
-    return False
 
 
 @dataclass(frozen=True)
@@ -83,12 +50,13 @@ class McapWriter:
     def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *, metadata_name: str = "recording",
                  force: bool = False, compression: str = "lz4", chunk_size: int = 1024 * 1024,
                  channel_metadata: dict[str, dict[str, str]] | None = None,
-                 work_path: str | os.PathLike | None = None) -> None:
+                 work_path: str | os.PathLike | None = None, inputs: tuple[str | os.PathLike, ...] = ()) -> None:
         """`work_path` (recorders): write to this predictable file until close instead of a hidden temporary
-        one, so a crash leaves a file `scenevggt recover` can find; it is kept if the writer aborts."""
+        one, so a crash leaves a file `scenevggt recover` can find; it is kept if the writer aborts.
+        `inputs`: the files converted; the output may not be one of them (see `AtomicOutput`)."""
         if compression not in _COMPRESSION:
             raise ValueError(f"compression must be one of {sorted(_COMPRESSION)}, got {compression!r}")
-        self._out = AtomicOutput(path, force=force, work_path=work_path)
+        self._out = AtomicOutput(path, force=force, work_path=work_path, inputs=inputs)
         try:
             self._file = open(self._out.tmp_path, "wb")
         except OSError as exc:

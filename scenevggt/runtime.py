@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from converters.allocator import reuse_large_buffers
-from data_schemas.writer import use_fast_crc
+from data_schemas.fast_crc import use_fast_crc_in_mcap
 
 
 @dataclass(frozen=True)
@@ -20,4 +20,4 @@ class RuntimeSettings:
 
 def apply_fast_io_settings() -> RuntimeSettings:
     """Idempotent; returns which settings took effect on this platform."""
-    return RuntimeSettings(fast_crc=use_fast_crc(), reused_buffers=reuse_large_buffers())
+    return RuntimeSettings(fast_crc=use_fast_crc_in_mcap(), reused_buffers=reuse_large_buffers())

@@ -11,9 +11,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 SCRIPT = textwrap.dedent("""
     import sys, zlib
+    import mcap.stream_reader as sr
     import mcap.writer as mw
     import converters, data_schemas.writer, recorders, scenevggt.cli, scenevggt.replay.runner
-    assert mw.zlib is zlib, "importing the toolkit patched mcap's writer"
+    assert mw.zlib is zlib and sr.zlib is zlib, "importing the toolkit patched mcap"
     from data_schemas.writer import McapWriter
     from data_schemas import topics as T
 
@@ -29,7 +30,7 @@ SCRIPT = textwrap.dedent("""
     settings = apply_fast_io_settings()
     assert apply_fast_io_settings() == settings  # idempotent
     fast = write(out + ".b.mcap")
-    assert (mw.zlib is not zlib) == settings.fast_crc
+    assert (mw.zlib is not zlib) == (sr.zlib is not zlib) == settings.fast_crc
     assert plain == fast, "the fast CRC changed the file's bytes"
     print(settings.fast_crc)
 """)

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from data_schemas import topics as T
+from data_schemas.atomic import same_file
 from data_schemas.frames import FrameSource
 from data_schemas.outputs import ObjectSceneEncoder, write_block_result
 from data_schemas.reader import McapFile
@@ -71,7 +72,7 @@ def _check_target(target: Path, input_path: Path, force: bool) -> None:
         raise OutputError(f"{target}: is a directory, expected an output file path")
     if target.exists() and not force:
         raise OutputError(f"{target}: output already exists (use --force to overwrite)")
-    if target.exists() and target.resolve() == input_path.resolve():
+    if target.exists() and (target.resolve() == input_path.resolve() or same_file(target, input_path)):
         raise OutputError(f"{target}: the output would overwrite the input")
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
@@ -130,13 +131,13 @@ def _progress(total: int, enabled: bool):
 
 
 class _StopRequest:
-    """First SIGINT: ask the loop to stop after the current frame; second: KeyboardInterrupt at once.
+    """First SIGINT (or SIGTERM): ask the loop to stop after the current frame; second: KeyboardInterrupt at once.
 
     Only installs itself in the main thread (signal handlers cannot be set elsewhere)."""
 
     def __init__(self) -> None:
         self.requested = False
-        self._previous = None
+        self._previous: dict[int, object] = {}
 
     def _handler(self, signum, frame) -> None:
         if self.requested:
@@ -146,12 +147,13 @@ class _StopRequest:
 
     def __enter__(self) -> "_StopRequest":
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handler)
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
 
 
 def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config: PipelineConfig,
