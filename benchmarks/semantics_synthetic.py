@@ -70,6 +70,8 @@ def main(argv=None) -> int:
               f"(delay {c.removal_delay_blocks} blocks); new ids {sorted(c.new_output_ids)} alive={c.new_alive_at_end}")
     print(f"free-seat answers equal GT in {score.seat_blocks_agreeing}/{score.seat_blocks} blocks with a seat in view "
           f"({100 * score.seat_agreement:.1f} %); failed blocks {score.seat_blocks_failed}")
+    print(f"free-seat precision (safety) {score.seat_free_called_right}/{score.seat_free_called}, recall (usefulness) "
+          f"{score.seat_free_found}/{score.seat_free_gt}")
     keys = sorted({k for d in diags for k in d if k.startswith("semantics.") and k.endswith("_s")})
     if diags and "block.total_s" in diags[0]:
         total = np.array([d["block.total_s"] for d in diags])

@@ -125,7 +125,9 @@ def test_eval_cli_on_a_replay(replayed, capsys):
     assert (o["gt_objects"], o["found"], o["missed"], o["hallucinated"], o["id_switches"]) == (3, 3, 0, 0, 0)
     # of the scripted events only one is a scene change (the others are appearances, left-view, ...)
     assert (o["gt_events"], o["events_detected"], o["events_false"], o["seat_accuracy"]) == (1, 1, 0, 1.0)
-    assert "ATE (none" in capsys.readouterr().out
+    # 3 answers, the chair free in the last two: both called free, both found
+    assert (o["seat_free_precision"], o["seat_free_called"], o["seat_free_recall"], o["seat_free_gt"]) == (1.0, 2, 1.0, 2)
+    assert "free seats: agreement 1.000 (3 GT seats in view); precision 1.000" in capsys.readouterr().out
     # se3 alignment removes the constant offset; TUM text works as the estimate too
     assert main(["eval", str(out), "--gt", str(rec), "--align", "se3", "--json", str(report)]) == 2  # exists
     assert main(["eval", str(out), "--gt", str(rec), "--align", "se3", "--json", str(report), "--force"]) == 0
@@ -164,6 +166,34 @@ def test_object_metrics_count_misses_hallucinations_and_switches():
     assert (m.gt_objects, m.found, m.missed, m.hallucinated, m.id_switches) == (2, 1, 1, 1, 1)
     # only scene changes are scored: "appeared" is an observation; the "moved" concerns no matched object
     assert (m.gt_events, m.events_detected, m.events_missed, m.events_false) == (1, 0, 1, 1)
+
+
+def test_free_seat_precision_counts_phantoms_and_recall_counts_misses():
+    from data_schemas.records import ObjectState, SeatAnswer
+    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+
+    def chair(oid, pos, state="RECENT"):
+        return ObjectState(oid, "chair", state, 0.9, pos, pos, pos, 0, 0)
+
+    def seat(sid, status, pos):
+        return SeatAnswer(sid, "chair", status, pos)
+
+    # chairs 1 (free) and 2 (occupied) in view; chair 3 (free) remembered, out of view; no chair at x = 9
+    gt = ObjectTimelines(objects=[(10, [chair(1, (0, 0, 0)), chair(2, (2, 0, 0)), chair(3, (4, 0, 0), "RETAINED")])],
+                         seats=[(10, [seat(1, "free", (0, 0, 0)), seat(2, "occupied", (2, 0, 0)),
+                                      seat(3, "free", (4, 0, 0))])])
+
+    def run(*est_seats):
+        m = evaluate_objects(gt, ObjectTimelines(seats=[(20, list(est_seats))]), match_radius_m=0.5)
+        return m.seat_accuracy, m.seat_free_precision, m.seat_free_recall
+
+    truth = [seat(10, "free", (0.1, 0, 0)), seat(20, "occupied", (2, 0.1, 0)), seat(30, "free", (4, 0, 0))]
+    assert run(*truth) == (1.0, 1.0, 1.0)
+    # a phantom free seat: agreement cannot see it, precision does
+    assert run(*truth, seat(40, "free", (9, 0, 0))) == (1.0, 2 / 3, 1.0)
+    # sending someone to the occupied chair hurts agreement and precision; missing the free one, recall
+    assert run(seat(10, "unknown", (0, 0, 0)), seat(20, "free", (2, 0, 0)), truth[2]) == (0.0, 0.5, 0.0)
+    assert run() == (0.0, None, 0.0)  # no answers: nothing called free, nothing found
 
 
 def test_changes_are_detected_only_after_they_happen_within_the_window():

@@ -35,7 +35,7 @@ def test_odometry_tracks_the_toy_room(toy):
     assert pred.metric and pred.depth.shape == (11, 240, 320)
     np.testing.assert_array_equal(pred.E_camera_world[0], np.eye(4))
     t_err, r_err = relative_errors(pred.E_camera_world, toy[:11])
-    assert t_err.max() < 0.005 and r_err.max() < 0.3, (t_err, r_err)
+    assert t_err.max() < 0.005 and r_err.max() < 0.2, (t_err, r_err)  # measured 1.7 mm, 0.063 deg
     assert backend.failures == 0
 
 
@@ -120,14 +120,6 @@ def _sevenscenes(fixtures_dir):
     return frames
 
 
-def test_real_sevenscenes_frames(fixtures_dir):
-    """The camera barely moves in these 10 frames (7 mm, 0.4 deg): a sanity bound, not an accuracy test."""
-    frames = _sevenscenes(fixtures_dir)
-    pred = RGBDBackend(GeometryConfig()).predict(frames)
-    t_err, r_err = relative_errors(pred.E_camera_world, frames)
-    assert t_err.max() < 0.008 and r_err.max() < 0.3, (t_err, r_err)
-
-
 def _warp(frame: Frame, T_new_old: np.ndarray) -> Frame:
     """The real frame seen from a planted viewpoint: forward-warp colour and depth with a z-buffer."""
     K = frame.intrinsics
@@ -150,13 +142,39 @@ def _warp(frame: Frame, T_new_old: np.ndarray) -> Frame:
                  depth=depth, depth_intrinsics=K)
 
 
+def _motion(yaw_deg: float, t: list[float]) -> np.ndarray:
+    m = np.eye(4)
+    m[:3, :3] = cv2.Rodrigues(np.array([0.0, np.radians(yaw_deg), 0.0]))[0]
+    m[:3, 3] = t
+    return m
+
+
+def test_real_sevenscenes_frames_with_a_planted_drift(fixtures_dir):
+    """The camera barely moves in these 10 frames (7 mm, 0.4 deg): an estimate that never moves would pass
+    any bound the real motion allows. So each frame is seen from a planted extra motion (i * (4 mm right,
+    2 mm forward, 0.3 deg yaw), 4.5 cm / 2.7 deg at the end) on top of its real pose."""
+    real = _sevenscenes(fixtures_dir)
+    frames = [real[0]]
+    for i, f in enumerate(real[1:], 1):
+        m = _motion(0.3 * i, [0.004 * i, 0.0, 0.002 * i])
+        w = _warp(f, np.linalg.inv(m))
+        frames.append(Frame(index=i, timestamp_ns=f.timestamp_ns, rgb=w.rgb, intrinsics=f.intrinsics, depth=w.depth,
+                            depth_intrinsics=f.intrinsics, gt_T_world_camera=f.gt_T_world_camera @ m))
+    pred = RGBDBackend(GeometryConfig()).predict(frames)
+
+    def passes(E) -> bool:  # measured 4.8 mm, 0.20 deg
+        t_err, r_err = relative_errors(E, frames)
+        return bool(t_err.max() < 0.012 and r_err.max() < 0.5)
+
+    assert passes(pred.E_camera_world), relative_errors(pred.E_camera_world, frames)
+    assert not passes(np.tile(np.eye(4), (len(frames), 1, 1)))  # a static estimate: 42 mm, 2.4 deg
+
+
 def test_real_texture_and_depth_recover_a_planted_motion(fixtures_dir):
     frame = _sevenscenes(fixtures_dir)[0]
-    motion = np.eye(4)  # pose of the new camera in the old one: 3 cm right, 1 cm forward, 2 deg yaw
-    motion[:3, :3] = cv2.Rodrigues(np.array([0.0, np.radians(2.0), 0.0]))[0]
-    motion[:3, 3] = [0.03, 0.0, 0.01]
+    motion = _motion(2.0, [0.03, 0.0, 0.01])  # pose of the new camera in the old one: 3 cm right, 1 cm fwd, 2 deg yaw
     warped = _warp(frame, np.linalg.inv(motion))
     pred = RGBDBackend(GeometryConfig()).predict([frame, warped])
     est = np.linalg.inv(pred.E_camera_world[1])
-    assert np.linalg.norm(est[:3, 3] - motion[:3, 3]) < 0.003
-    assert np.degrees(rotation_angle(est[:3, :3].T @ motion[:3, :3])) < 0.2
+    assert np.linalg.norm(est[:3, 3] - motion[:3, 3]) < 0.001  # measured 0.29 mm (a static estimate: 32 mm)
+    assert np.degrees(rotation_angle(est[:3, :3].T @ motion[:3, :3])) < 0.07  # measured 0.023 deg

@@ -37,7 +37,7 @@ def test_unletterbox_restores_masks_on_any_aspect(h, w):
     net = letterbox(mask)
     back = unletterbox_masks(net[None], (h, w))[0]
     assert back.shape == (h, w)
-    assert iou(back, mask) > 0.97
+    assert iou(back, mask) > 0.995  # measured 1.0; a one-row shift scores 0.986, the naive resize 0.935
 
 
 def test_naive_resize_of_padded_masks_is_misaligned_on_16_9():
@@ -51,7 +51,8 @@ def test_naive_resize_of_padded_masks_is_misaligned_on_16_9():
 
 
 def test_content_window_values():
-    assert content_window((384, 640), (360, 640)) == content_window((384, 640), (360, 640))
+    win = content_window((640, 448), (500, 333))  # gain 1.28: 426 columns of content, 11 + 11 of padding
+    assert (win.top, win.left, win.height, win.width) == (0, 11, 640, 426)
     win = content_window((384, 640), (360, 640))
     assert (win.top, win.left, win.height, win.width) == (12, 0, 360, 640)
     win = content_window((480, 640), (480, 640))

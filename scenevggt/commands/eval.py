@@ -43,10 +43,15 @@ def format_report(r: dict) -> str:
     if "objects" in r:
         o = r["objects"]
         seat = "n/a" if o["seat_accuracy"] is None else f"{o['seat_accuracy']:.3f}"
+        precision = "n/a" if o.get("seat_free_precision") is None else f"{o['seat_free_precision']:.3f}"
+        recall = "n/a" if o.get("seat_free_recall") is None else f"{o['seat_free_recall']:.3f}"
         lines.append(f"objects: {o['found']}/{o['gt_objects']} found, {o['missed']} missed, {o['hallucinated']} "
                      f"hallucinated, {o['id_switches']} ID switches; events: {o['events_detected']}/{o['gt_events']} "
-                     f"detected, {o['events_missed']} missed, {o['events_false']} false; free-seat accuracy {seat} "
-                     f"({o['seat_answers']} answers)")
+                     f"detected, {o['events_missed']} missed, {o['events_false']} false")
+        lines.append(f"free seats: agreement {seat} ({o['seat_answers']} GT seats in view); precision {precision} "
+                     f"(safety: {o.get('seat_free_called_right', 0)}/{o.get('seat_free_called', 0)} called free are "
+                     f"free); recall {recall} (usefulness: {o.get('seat_free_found', 0)}/{o.get('seat_free_gt', 0)} "
+                     f"GT-free in view found)")
     return "\n".join(lines)
 
 

@@ -59,7 +59,8 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
             gt_objects = read_timelines(gt_path, T.GT_OBJECTS, T.GT_EVENTS, T.GT_SEATS)
             m = evaluate_objects(gt_objects, est_objects, ate.alignment, options.match_radius_m,
                                  options.event_window_s)
-            report["objects"] = {**asdict(m), "seat_accuracy": m.seat_accuracy}
+            report["objects"] = {**asdict(m), "seat_accuracy": m.seat_accuracy,
+                                 "seat_free_precision": m.seat_free_precision, "seat_free_recall": m.seat_free_recall}
     if options.recon:
         from scenevggt.errors import InputError
 

@@ -21,6 +21,13 @@ Only GT objects that are not REMOVED take part, and only estimated objects that 
 - Seats: at each estimated seat answer (a block's end), each GT seat with status free/occupied whose chair
   is in view (its GT object RECENT at that time) is matched (class + radius) to the estimate's latest seat answers; correct
   if the status is the same; unmatched counts as wrong. A seat out of view cannot be judged by looking.
+  Agreement alone mixes two errors a user must tell apart, so two more rates are given:
+  - free-seat precision (safety): of the seats the estimate calls free at an answer, in view or remembered,
+    the share matched (class + radius, one-to-one, against every GT seat whose chair still exists) to a
+    GT seat that is free. A seat called free with no GT chair within the radius is a phantom free seat
+    and counts as wrong: it sends a person to sit where there is no chair.
+  - free-seat recall (usefulness): of the GT-free seats in view at an answer, the share the estimate
+    matches and calls free.
 """
 
 from __future__ import annotations
@@ -59,10 +66,22 @@ class ObjectMetrics:
     seat_correct: int
     match_radius_m: float
     event_window_s: float
+    seat_free_called: int = 0  # estimated "free" answers (precision's denominator)
+    seat_free_called_right: int = 0  # ... matched to a GT-free seat (phantoms and occupied ones are not)
+    seat_free_gt: int = 0  # GT-free seats in view (recall's denominator)
+    seat_free_found: int = 0  # ... the estimate matched and called free
 
     @property
     def seat_accuracy(self) -> float | None:
         return self.seat_correct / self.seat_answers if self.seat_answers else None
+
+    @property
+    def seat_free_precision(self) -> float | None:
+        return self.seat_free_called_right / self.seat_free_called if self.seat_free_called else None
+
+    @property
+    def seat_free_recall(self) -> float | None:
+        return self.seat_free_found / self.seat_free_gt if self.seat_free_gt else None
 
 
 def read_timelines(path, objects_topic: str, events_topic: str, seats_topic: str) -> ObjectTimelines:
@@ -140,21 +159,43 @@ def _score_events(gt_events, est_events, est_to_gt: dict[int, int], window_s: fl
     return detected, len(changes), false_events
 
 
-def _score_seats(gt: ObjectTimelines, est_seats, alignment: Alignment, radius: float) -> tuple[int, int]:
-    answers = correct = 0
+@dataclass
+class SeatCounts:
+    answers: int = 0
+    correct: int = 0
+    free_called: int = 0
+    free_called_right: int = 0
+    free_gt: int = 0
+    free_found: int = 0
+
+
+def _score_seats(gt: ObjectTimelines, est_seats, alignment: Alignment, radius: float) -> SeatCounts:
+    c = SeatCounts()
     gt_objects = sorted(gt.objects, key=lambda x: x[0])
     gt_seats = sorted(gt.seats, key=lambda x: x[0])
     for t, e_items in est_seats:  # judged when the answer is given: at each block's end
-        in_view = {o.object_id for o in _latest(gt_objects, t) if o.state == "RECENT"}
-        g_items = [s for s in _latest(gt_seats, t)
+        latest_objects = _latest(gt_objects, t)
+        in_view = {o.object_id for o in latest_objects if o.state == "RECENT"}
+        gone = {o.object_id for o in latest_objects if o.state == "REMOVED"}
+        seats_now = _latest(gt_seats, t)
+        g_items = [s for s in seats_now
                    if s.status in ("free", "occupied") and (not gt_objects or s.seat_id in in_view)]
         positions = alignment.apply(np.array([s.position for s in e_items]).reshape(-1, 3)) if e_items else []
         pairs = dict(_greedy_match(g_items, e_items, positions, radius))
         for i, g in enumerate(g_items):
-            answers += 1
-            if i in pairs and e_items[pairs[i]].status == g.status:
-                correct += 1
-    return answers, correct
+            c.answers += 1
+            ours = e_items[pairs[i]].status if i in pairs else None
+            c.correct += ours == g.status
+            if g.status == "free":
+                c.free_gt += 1
+                c.free_found += ours == "free"
+        existing = [s for s in seats_now if s.seat_id not in gone]
+        by_est = {j: i for i, j in _greedy_match(existing, e_items, positions, radius)}
+        for j, e in enumerate(e_items):
+            if e.status == "free":
+                c.free_called += 1
+                c.free_called_right += j in by_est and existing[by_est[j]].status == "free"
+    return c
 
 
 def evaluate_objects(gt: ObjectTimelines, est: ObjectTimelines, alignment: Alignment | None = None,
@@ -186,7 +227,8 @@ def evaluate_objects(gt: ObjectTimelines, est: ObjectTimelines, alignment: Align
     switches = sum(sum(1 for a, b in zip(h, h[1:]) if a != b) for gid, h in history.items() if gid not in changed)
     est_to_gt = {eid: c.most_common(1)[0][0] for eid, c in votes.items()}
     detected, gt_changes, false_events = _score_events(gt.events, est.events, est_to_gt, event_window_s)
-    answers, correct = _score_seats(gt, est_seats, alignment, match_radius_m)
+    seats = _score_seats(gt, est_seats, alignment, match_radius_m)
     return ObjectMetrics(len(gt_ids), len(matched_gt), len(gt_ids - matched_gt), len(est_ids - matched_est),
-                         switches, gt_changes, detected, gt_changes - detected, false_events, answers,
-                         correct, match_radius_m, event_window_s)
+                         switches, gt_changes, detected, gt_changes - detected, false_events, seats.answers,
+                         seats.correct, match_radius_m, event_window_s, seats.free_called,
+                         seats.free_called_right, seats.free_gt, seats.free_found)

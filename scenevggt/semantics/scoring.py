@@ -55,26 +55,40 @@ class IdLinks:
         return {o for i in idx for o, g in self.per_frame[i].items() if g == gt_id}
 
 
-def seat_block_agrees(ours: list[SeatAnswer], gt: list[SeatAnswer], visible_gt_chairs: set[int],
-                      link: dict[int, int]) -> bool:
-    """The free-seat answer is right: the chairs in view that we call free are exactly the GT-free chairs in
-    view, and no chair we call free, in view or remembered, is occupied in GT (we never send anyone to
-    an occupied seat).
+@dataclass
+class SeatBlockCounts:
+    """One block's free-seat answer against GT: agreement plus the two rates a user must tell apart."""
+
+    agrees: bool
+    free_called: int  # output seats called free, in view or remembered
+    free_called_right: int  # ... that are a GT chair which is free (safety)
+    free_gt: int  # GT-free chairs in view
+    free_found: int  # ... that we call free (usefulness)
+
+
+def seat_block_counts(ours: list[SeatAnswer], gt: list[SeatAnswer], visible_gt_chairs: set[int],
+                      link: dict[int, int]) -> SeatBlockCounts:
+    """The free-seat answer is right when the chairs in view that we call free are exactly the GT-free chairs
+    in view, and every seat we call free, in view or remembered, is a GT chair that is free: never send
+    anyone to an occupied seat, nor to a phantom one (an output seat linked to no GT chair, e.g. a chair
+    that never was or an output id covering two objects).
 
     A GT-occupied chair in view that we do not answer for (too hidden to become an object) is not an
     error: the question is where to sit, and we do not send anyone there."""
     gt_status = {s.seat_id: s.status for s in gt}
     ours_by_gt: dict[int, str] = {}
+    called = called_right = 0
     for s in ours:
         g = link.get(s.seat_id)
-        if g is None:
-            continue
-        if s.status == "free" and gt_status.get(g) not in (None, "free"):
-            return False
-        ours_by_gt.setdefault(g, s.status)
+        if s.status == "free":
+            called += 1
+            called_right += g is not None and gt_status.get(g) == "free"
+        if g is not None:
+            ours_by_gt.setdefault(g, s.status)
     gt_free = {c for c in visible_gt_chairs if gt_status.get(c) == "free"}
     our_free = {c for c in visible_gt_chairs if ours_by_gt.get(c) == "free"}
-    return gt_free == our_free
+    return SeatBlockCounts(called == called_right and gt_free == our_free, called, called_right, len(gt_free),
+                           len(gt_free & our_free))
 
 
 def state_of(objects: list[ObjectState], object_id: int) -> str | None:
@@ -134,10 +148,24 @@ class SyntheticScore:
     seat_blocks: int
     seat_blocks_agreeing: int
     seat_blocks_failed: list[int] = field(default_factory=list)
+    seat_free_called: int = 0
+    seat_free_called_right: int = 0
+    seat_free_gt: int = 0
+    seat_free_found: int = 0
 
     @property
     def seat_agreement(self) -> float:
         return self.seat_blocks_agreeing / self.seat_blocks if self.seat_blocks else 0.0
+
+    @property
+    def seat_free_precision(self) -> float | None:
+        """Safety: of the seats called free (in blocks with a seat in view), the share that are free GT chairs."""
+        return self.seat_free_called_right / self.seat_free_called if self.seat_free_called else None
+
+    @property
+    def seat_free_recall(self) -> float | None:
+        """Usefulness: of the GT-free chairs in view, the share called free."""
+        return self.seat_free_found / self.seat_free_gt if self.seat_free_gt else None
 
 
 def _in_view(p: np.ndarray, gt: GroundTruthFrame, margin_m: float = 0.15) -> bool:
@@ -217,10 +245,12 @@ class SyntheticScorer:
             alive = any(state_of(final, o) not in (None, "REMOVED") for o in new_ids)
             changes.append(ChangeOutcome(e.object_id, e.kind, old_ids, self.back_in_view[i], removed, new_ids, alive))
         one_to_one = {o: next(iter(g)) for o, g in links.gts_of.items() if len(g) == 1}
-        agree = [seat_block_agrees(ours, gt, vis, one_to_one) for ours, gt, vis in self.seat_checks]
-        failed = [b for b, ok in zip(self.seat_blocks_checked, agree) if not ok]
-        return SyntheticScore(links.id_switches(static), links.merges(), changes, len(self.seat_checks), sum(agree),
-                              failed)
+        counts = [seat_block_counts(ours, gt, vis, one_to_one) for ours, gt, vis in self.seat_checks]
+        failed = [b for b, c in zip(self.seat_blocks_checked, counts) if not c.agrees]
+        return SyntheticScore(links.id_switches(static), links.merges(), changes, len(self.seat_checks),
+                              sum(c.agrees for c in counts), failed, sum(c.free_called for c in counts),
+                              sum(c.free_called_right for c in counts), sum(c.free_gt for c in counts),
+                              sum(c.free_found for c in counts))
 
 
 def ground_truth_channels(path) -> tuple[dict[int, list[ObjectState]], dict[int, list[SeatAnswer]], list]:
