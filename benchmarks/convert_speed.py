@@ -150,6 +150,11 @@ def time_decode_floor(src: Path, *, verify: bool, workers: int | None) -> tuple[
     return time.perf_counter() - start, _cpu(resource.RUSAGE_SELF) - cpu
 
 
+def _fastest(runs: list[tuple]) -> tuple:
+    """The run with the least wall time, whole: its wall and CPU times belong together (not two minima)."""
+    return min(runs, key=lambda r: r[0])
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300, help="frames to generate (>= 300 for the targets)")
@@ -166,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"generating {args.frames} frames ...", file=sys.stderr)
         input_bytes = make_sequence(src, args.frames)
         copies = [time_copy(src, tmp / "copy") for _ in range(args.repeat)]
-        copy_s, copy_cpu = min(c[0] for c in copies), min(c[1] for c in copies)
+        copy_s, copy_cpu = _fastest(copies)
         rows = []
         workers = args.workers or default_workers()
         cases = [("verify", True, "lz4"), ("--no-verify", False, "lz4"), ("--no-verify", False, "none"),
@@ -174,25 +179,24 @@ def main(argv: list[str] | None = None) -> int:
         for label, verify, compression in cases:
             runs = [time_convert(src, tmp / "out.mcap", verify=verify, compression=compression, workers=args.workers)
                     for _ in range(args.repeat)]
-            elapsed = min(r[0] for r in runs)
-            cpu = min(r[1] for r in runs)
-            rows.append({"mode": label, "compression": compression, "seconds": elapsed, "output_bytes": runs[0][2],
+            elapsed, cpu, size = _fastest(runs)
+            rows.append({"mode": label, "compression": compression, "seconds": elapsed, "output_bytes": size,
                          "cpu_seconds": cpu, "cpu_ms_per_frame": cpu / args.frames * 1e3,
                          "frames_per_s_if_cores_idle": args.frames / cpu * min(workers, 2),
                          "frames_per_s": args.frames / elapsed, "input_MB_per_s": input_bytes / elapsed / 1e6,
                          "speed_vs_copy": copy_s / elapsed})
         for verify in (True, False):
             runs = [time_cli(src, tmp / "cli.mcap", verify=verify) for _ in range(args.repeat)]
-            elapsed, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+            elapsed, cpu, size = _fastest(runs)
             rows.append({"mode": "CLI " + ("verify" if verify else "--no-verify") + " lz4 (new process)",
-                         "compression": "lz4", "seconds": elapsed, "output_bytes": runs[0][2], "cpu_seconds": cpu,
+                         "compression": "lz4", "seconds": elapsed, "output_bytes": size, "cpu_seconds": cpu,
                          "cpu_ms_per_frame": cpu / args.frames * 1e3,
                          "frames_per_s_if_cores_idle": args.frames / cpu * min(workers, 2),
                          "frames_per_s": args.frames / elapsed, "input_MB_per_s": input_bytes / elapsed / 1e6,
                          "speed_vs_copy": copy_s / elapsed})
         for verify in (False, True):
             runs = [time_decode_floor(src, verify=verify, workers=args.workers) for _ in range(args.repeat)]
-            elapsed, cpu = min(r[0] for r in runs), min(r[1] for r in runs)
+            elapsed, cpu = _fastest(runs)
             rows.append({"mode": "floor: decode only" + (" +verify" if verify else ""), "compression": "-",
                          "seconds": elapsed, "output_bytes": 0, "cpu_seconds": cpu,
                          "cpu_ms_per_frame": cpu / args.frames * 1e3,
@@ -204,7 +208,8 @@ def main(argv: list[str] | None = None) -> int:
         "frames": args.frames, "input_bytes": input_bytes, "copy_seconds": copy_s, "copy_cpu_seconds": copy_cpu,
         "copy_MB_per_s": input_bytes / copy_s / 1e6, "copy_frames_per_s": args.frames / copy_s, "workers": workers,
         "cpus_usable": len(os.sched_getaffinity(0)), "machine": platform.platform(), "python": platform.python_version(),
-        "load_average": os.getloadavg(), "results": rows,
+        "load_average": os.getloadavg(), "results": rows, "page_cache": "warm (input just written)",
+        "timing": "fastest of --repeat runs; wall and CPU from that run",
         "targets": {
             "no_verify_vs_copy>=0.5": next(r for r in rows if r["mode"] == "--no-verify" and
                                            r["compression"] == "lz4")["speed_vs_copy"] >= 0.5,
@@ -223,6 +228,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:<36}{r['seconds']:>9.3f}{r['frames_per_s']:>10.1f}{r['input_MB_per_s']:>9.1f}"
               f"{r['speed_vs_copy']:>8.2f}{r['output_bytes'] / 1e6:>11.1f}{r['cpu_ms_per_frame']:>14.2f}")
     print("(wall times depend on what else runs: compare rows of one run; CPU ms/frame is load-independent-ish;\n"
+          " each row is the fastest of --repeat runs, its wall and CPU time from that same run;\n"
+          " warm page cache: the input was just written, so every row, cp -r included, reads it from memory;\n"
           " CLI rows include interpreter start-up and imports, ~0.4 s; floor rows write nothing)")
     print("targets: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in result["targets"].items()))
     if args.json:
