@@ -68,10 +68,9 @@ def test_rgbd_pipeline_ate_on_the_synthetic_scene(synth_frames):
     assert [p.frame_index for r in results for p in r.frames] == list(range(FIRST, FIRST + N_FRAMES))
     assert all(r.timestamp_ns == r.frames[-1].timestamp_ns for r in results)
     gt = np.array([f.gt_T_world_camera[:3, 3] for f in synth_frames])
-    travelled = np.linalg.norm(np.diff(gt, axis=0), axis=1).sum()
-    assert travelled > 0.3
+    assert ate(np.repeat(gt[:1], len(gt), 0), gt) > 0.03  # the bound has power: a static estimate scores 54 mm
     raw, smoothed = ate(positions(results), gt), ate(positions(results, "smoothed"), gt)
-    assert raw < 0.01 and smoothed < 0.01, (raw, smoothed)
+    assert raw < 0.01 and smoothed < 0.01, (raw, smoothed)  # measured 4.0 mm and 3.6 mm
     for r in results:
         np.testing.assert_array_equal(r.ego_T_world_camera, r.frames[-1].T_world_camera_raw)
         assert r.map_points.dtype == np.float32 and r.map_colors.dtype == np.uint8
@@ -120,12 +119,12 @@ def test_monocular_mode_keeps_one_scale_across_blocks(synth_frames):
     effective = np.array([p * r.diagnostics["geometry.scale"] for p, r in zip(backend.planted, results)])
     assert np.ptp(backend.planted) > 1.0  # the backend really changes scale from list to list
     drift = np.abs(effective / effective[0] - 1).max()
-    assert drift < 0.02, effective
+    assert drift < 1e-6, effective  # measured 1.7e-7 (float32 rounding); uncorrected it would be > 1
     est = positions(results)
     gt = np.array([f.gt_T_world_camera[:3, 3] for f in synth_frames])
     s_all, _, _ = umeyama(est, gt, with_scale=True)
-    assert s_all == pytest.approx(1 / effective[0], rel=0.05)
-    assert ate(est, gt, with_scale=True) < 0.01
+    assert s_all == pytest.approx(1 / effective[0], rel=0.012)  # measured 0.4 % off
+    assert ate(est, gt, with_scale=True) < 0.01  # measured 4.6 mm
 
 
 def test_frames_out_of_time_order_are_rejected(synth_frames):
@@ -155,5 +154,5 @@ def test_rgbd_tracks_through_a_fast_turn():
     gt = np.array([f.gt_T_world_camera for f in frames])
     turned = np.degrees(np.arccos(np.clip((np.trace(gt[0, :3, :3].T @ gt[-1, :3, :3]) - 1) / 2, -1, 1)))
     assert turned > 45  # a real turn, not a walk
-    assert ate(positions(results), gt[:, :3, 3]) < 0.02
+    assert ate(positions(results), gt[:, :3, 3]) < 0.003  # measured 0.98 mm (a static estimate: 66 mm)
     assert results[-1].diagnostics["geometry.odometry_failures"] == 0
