@@ -88,7 +88,7 @@ def test_short_paths_and_end_points():
         out = ccma(pts, 5, 3, mode="fill_boundary")
         assert out.shape == pts.shape
         np.testing.assert_array_equal(out[[0, -1]], pts[[0, -1]])
-        assert np.abs(np.linalg.norm(out[:, :2], axis=1) - 1).max() < 0.01
+        assert np.abs(np.linalg.norm(out[:, :2], axis=1) - 1).max() < 0.006  # measured 0.0025
     with pytest.raises(ValueError, match="at least 19"):
         ccma(circle(11, 0.1), 5, 3, mode="none")
 
@@ -124,7 +124,7 @@ def test_pose_smoothing_keeps_clean_trajectory_and_smooths_rotation_noise():
     assert err[2:-2].max() < 1e-9  # CCMA is exact on a uniformly sampled circle
     assert err[[1, -2]].max() < 1e-3  # next to the ends only a 3-point MA fits: (1 - cos a) / 2
     # Rotations sampled uniformly along a constant-rate turn: the weighted mean is the middle one.
-    assert max(rotation_angle(a.T @ b) for a, b in zip(out[:, :3, :3], clean[:, :3, :3])) < 1e-6
+    assert max(rotation_angle(a.T @ b) for a, b in zip(out[:, :3, :3], clean[:, :3, :3])) < 6e-8  # measured 2.1e-8
     noisy = _poses_on_circle(11, 0.05, noise=0.02)
     sm = smooth_poses(noisy)
     err_raw = [rotation_angle(a.T @ b) for a, b in zip(noisy[1:-1, :3, :3], clean[1:-1, :3, :3])]

@@ -42,8 +42,8 @@ def test_list_scale_recovers_planted_scale_under_noise_and_outliers():
         sensor.append(sens.astype(np.float32))
         masks.append(confidence_mask(conf, 1.1, 0.1) & sensor_mask(sens, 0.1, 10.0))
     s, per_frame = list_scale(model, sensor, masks)
-    assert s == pytest.approx(s_true, rel=0.005)
-    assert per_frame[2] == pytest.approx(3 * s_true, rel=0.01)  # a corrupted frame, outvoted
+    assert s == pytest.approx(s_true, rel=0.001)  # measured 0.03 % off
+    assert per_frame[2] == pytest.approx(3 * s_true, rel=0.005)  # a corrupted frame, outvoted (measured 0.15 %)
 
 
 def test_confidence_mask_threshold_then_drop_lowest_fraction():
