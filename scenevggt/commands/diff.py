@@ -18,6 +18,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="align B's trajectory onto A's before comparing poses (default none)")
     parser.add_argument("--chamfer", action="store_true", help="also compute the map's Chamfer distance")
     parser.add_argument("--json", metavar="FILE", help="write the full report as JSON ('-' = stdout)")
+    parser.add_argument("--html", metavar="FILE.html", help="also write a page with both runs on the same axes "
+                                                             "and the out-of-tolerance items (overwrites)")
     parser.add_argument("--tol-trans", type=float, default=d.trans_m, help=f"max pose translation, m ({d.trans_m})")
     parser.add_argument("--tol-rot-deg", type=float, default=d.rot_deg, help=f"max pose rotation, deg ({d.rot_deg})")
     parser.add_argument("--tol-points", type=float, default=d.points,
@@ -77,4 +79,9 @@ def run(args: argparse.Namespace) -> int:
             except BaseException:
                 out.discard()
                 raise
+    if args.html:
+        from scenevggt.report import load_report_data, write_html
+        from scenevggt.report.diff_page import diff_report_html
+
+        write_html(args.html, diff_report_html(load_report_data(args.a), load_report_data(args.b), report), force=True)
     return 0 if report.ok else 1

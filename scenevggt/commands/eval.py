@@ -27,7 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="a change counts as detected up to this many seconds after it happened (default 5)")
     parser.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
     parser.add_argument("--plot", metavar="FILE.png", help="write plots (trajectory, error, object states)")
-    parser.add_argument("--force", action="store_true", help="overwrite existing --json / --plot files")
+    parser.add_argument("--html", metavar="FILE.html", help="also write the run's report page (as `scenevggt report`)")
+    parser.add_argument("--force", action="store_true", help="overwrite existing --json / --plot / --html files")
 
 
 def format_report(r: dict) -> str:
@@ -68,6 +69,8 @@ def run(args: argparse.Namespace) -> int:
         outputs.append(AtomicOutput(args.json, force=args.force))
     if args.plot:
         outputs.append(AtomicOutput(args.plot, force=args.force))
+    if args.html:
+        outputs.append(AtomicOutput(args.html, force=args.force))
     try:
         report, ate, timeline = evaluate(args.estimate, args.gt, options)
         print(format_report(report))
@@ -80,6 +83,11 @@ def run(args: argparse.Namespace) -> int:
             from scenevggt.eval.plots import plot_evaluation
 
             plot_evaluation(outputs[k].tmp_path, ate, timeline)
+            k += 1
+        if args.html:
+            from scenevggt.report import load_report_data, run_report_html, write_page
+
+            write_page(outputs[k].tmp_path, run_report_html(load_report_data(args.estimate, args.gt, options)))
         for out in outputs:
             out.commit()
     finally:

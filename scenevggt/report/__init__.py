@@ -11,7 +11,7 @@ from .figures import run_panels
 from .page import build_page
 from .summary import summary_html
 
-__all__ = ["ReportData", "load_report_data", "run_report_html", "write_html", "write_run_report"]
+__all__ = ["ReportData", "load_report_data", "run_report_html", "write_html", "write_page", "write_run_report"]
 
 
 def run_report_html(data: ReportData) -> str:
@@ -20,14 +20,21 @@ def run_report_html(data: ReportData) -> str:
     return build_page(f"scenevggt report: {data.path.name}", summary_html(data, subsampled), panels)
 
 
+def write_page(path: str | os.PathLike, text: str) -> None:
+    """Write the page, readable by others as any file the user makes (a page is for sharing)."""
+    Path(path).write_text(text, encoding="utf-8")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, 0o666 & ~umask)
+
+
 def write_html(path: str | os.PathLike, text: str, force: bool = False) -> Path:
     """Atomic: the target is only ever a complete page."""
     from data_schemas.atomic import AtomicOutput
 
     out = AtomicOutput(path, force=force)
     try:
-        with open(out.tmp_path, "w", encoding="utf-8") as f:
-            f.write(text)
+        write_page(out.tmp_path, text)
         out.commit()
     finally:
         out.discard()

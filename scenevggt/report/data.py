@@ -68,10 +68,10 @@ def _rotation_errors_deg(ref_R: np.ndarray, est_R: np.ndarray) -> np.ndarray:
     return np.degrees(np.arccos(cos))
 
 
-def _compare_with_ground_truth(path: Path, gt_path: Path, start_ns: int) -> GroundTruthComparison:
-    from scenevggt.eval.evaluate import EvalOptions, evaluate
+def _compare_with_ground_truth(path: Path, gt_path: Path, start_ns: int, options) -> GroundTruthComparison:
+    from scenevggt.eval.evaluate import evaluate
 
-    metrics, ate, _ = evaluate(path, gt_path, EvalOptions())
+    metrics, ate, _ = evaluate(path, gt_path, options)
     rot = _rotation_errors_deg(ate.reference.rotations(), ate.estimate.rotations())
     return GroundTruthComparison(ate.estimate.timestamps - start_ns / 1e9, ate.reference.positions,
                                  ate.estimate.positions, np.asarray(ate.errors), rot, metrics,
@@ -92,8 +92,10 @@ def _frames_without_depth(gt_path: Path, start_ns: int) -> list[float]:
     return [(t - start_ns) / 1e9 for t in colour[nearest > DEPTH_MATCH_NS]]
 
 
-def load_report_data(path: str | os.PathLike, gt_path: str | os.PathLike | None = None) -> ReportData:
-    """Read a replay output (and its input, for ground truth). A missing pose channel is a clear error."""
+def load_report_data(path: str | os.PathLike, gt_path: str | os.PathLike | None = None,
+                     eval_options: Any = None) -> ReportData:
+    """Read a replay output (and its input, for ground truth, compared as `eval` with `eval_options`, default
+    its defaults). A missing pose channel is a clear error."""
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
@@ -135,6 +137,6 @@ def load_report_data(path: str | os.PathLike, gt_path: str | os.PathLike | None 
     if T.GT_POSE not in McapFile(gt_path).topics():
         data.note_no_gt = f"{gt_path.name} has no ground-truth poses ({T.GT_POSE}): trajectory error is left out"
     else:
-        data.gt = _compare_with_ground_truth(path, gt_path, start)
+        data.gt = _compare_with_ground_truth(path, gt_path, start, eval_options)
     data.frames_without_depth_s = _frames_without_depth(gt_path, start)
     return data

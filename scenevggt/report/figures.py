@@ -39,7 +39,7 @@ class Panel:
     subsampled: list[str] = field(default_factory=list)
 
 
-def _go():
+def plotly_go():
     import plotly.graph_objects as go
 
     return go
@@ -72,7 +72,7 @@ def _moves(data: ReportData, matrix: np.ndarray | None) -> list[tuple[np.ndarray
     return out
 
 
-def _map_sample(data: ReportData, matrix: np.ndarray | None) -> tuple[np.ndarray, list[str] | None, str | None]:
+def map_sample(data: ReportData, matrix: np.ndarray | None) -> tuple[np.ndarray, list[str] | None, str | None]:
     idx = even_indices(len(data.map_points), MAX_MAP_POINTS)
     pts = _apply(matrix, data.map_points[idx]).astype(np.float32)
     colours = None
@@ -94,9 +94,9 @@ def _trajectory_lines(data: ReportData) -> tuple[np.ndarray, np.ndarray | None, 
 
 
 def trajectory_panels(data: ReportData) -> list[Panel]:
-    go = _go()
+    go = plotly_go()
     est, gt, matrix, notes = _trajectory_lines(data)
-    pts, colours, map_note = _map_sample(data, matrix)
+    pts, colours, map_note = map_sample(data, matrix)
     notes += [map_note] if map_note else []
     kind = data.gt.metrics["alignment"] if data.gt is not None else None
     est_name = f"estimate ({kind}-aligned)" if kind else "estimate"
@@ -158,7 +158,7 @@ def failed_tracking_spans(data: ReportData) -> list[tuple[float, float]]:
 def error_panel(data: ReportData) -> Panel:
     if data.gt is None:
         return Panel("errors", TITLES["errors"], None, data.note_no_gt or "no ground truth")
-    go = _go()
+    go = plotly_go()
     from plotly.subplots import make_subplots
 
     g = data.gt
@@ -186,7 +186,7 @@ def error_panel(data: ReportData) -> Panel:
     return Panel("errors", TITLES["errors"], fig, html=f"<p class='note'>{marks}</p>", subsampled=notes)
 
 
-def _runs(timeline: list[tuple[int, list]], key_of, value_of, start_ns: int, end_s: float):
+def state_runs(timeline: list[tuple[int, list]], key_of, value_of, start_ns: int, end_s: float):
     """Per key, the runs of equal value over the timeline: {key: [(t0 s, t1 s, value), ...]}."""
     runs: dict = {}
     times = [(t - start_ns) / 1e9 for t, _ in timeline]
@@ -202,7 +202,7 @@ def _runs(timeline: list[tuple[int, list]], key_of, value_of, start_ns: int, end
     return runs
 
 
-def _bars(go, runs: dict, label_of, colours: dict):
+def state_bars(go, runs: dict, label_of, colours: dict):
     """One line trace per value with None gaps: compact however many rows and runs there are."""
     traces = []
     for value, colour in colours.items():
@@ -218,20 +218,20 @@ def _bars(go, runs: dict, label_of, colours: dict):
     return traces
 
 
-def _end_s(data: ReportData) -> float:
+def end_time_s(data: ReportData) -> float:
     return float(data.pose_times_s[-1]) if len(data.pose_times_s) else 0.0
 
 
 def object_panel(data: ReportData) -> Panel:
     if not data.objects:
         return Panel("objects", TITLES["objects"], None, "the output has no object states (no segmenter)")
-    go = _go()
+    go = plotly_go()
     timeline = sorted(data.objects, key=lambda x: x[0])
     classes = {o.object_id: o.class_name for _, objs in timeline for o in objs}
     label = lambda oid: f"{oid} {classes.get(oid, '?')}"  # noqa: E731
-    runs = _runs(timeline, lambda o: o.object_id, lambda o: o.state, data.start_ns, _end_s(data))
+    runs = state_runs(timeline, lambda o: o.object_id, lambda o: o.state, data.start_ns, end_time_s(data))
     runs = dict(sorted(runs.items()))
-    fig = go.Figure(_bars(go, runs, label, STATE_COLOURS))
+    fig = go.Figure(state_bars(go, runs, label, STATE_COLOURS))
     by_kind: dict[str, list] = {}
     for e in data.events:
         by_kind.setdefault(e.kind, []).append(e)
@@ -260,13 +260,13 @@ def _spoken(data: ReportData, count: int = 4) -> list[tuple[float, str]]:
 def seat_panel(data: ReportData) -> Panel:
     if not data.seats:
         return Panel("seats", TITLES["seats"], None, "the output has no seat answers (no segmenter)")
-    go = _go()
+    go = plotly_go()
     from html import escape
 
     timeline = sorted(data.seats, key=lambda x: x[0])
-    runs = dict(sorted(_runs(timeline, lambda s: s.seat_id, lambda s: s.status, data.start_ns, _end_s(data)).items()))
+    runs = dict(sorted(state_runs(timeline, lambda s: s.seat_id, lambda s: s.status, data.start_ns, end_time_s(data)).items()))
     label = lambda sid: f"seat {sid}"  # noqa: E731
-    fig = go.Figure(_bars(go, runs, label, SEAT_COLOURS))
+    fig = go.Figure(state_bars(go, runs, label, SEAT_COLOURS))
     spoken = _spoken(data)
     fig.add_trace(go.Scatter(x=[t for t, _ in spoken], y=[label(next(iter(runs)))] * len(spoken), mode="markers",
                              name="spoken answer (below)", marker=dict(symbol="star", size=12, color="#17becf")))
@@ -280,7 +280,7 @@ def seat_panel(data: ReportData) -> Panel:
 def diagnostics_panel(data: ReportData) -> Panel:
     if not data.diagnostics:
         return Panel("diagnostics", TITLES["diagnostics"], None, "the output has no diagnostics channel")
-    go = _go()
+    go = plotly_go()
     from plotly.subplots import make_subplots
 
     spans = _block_spans(data)
