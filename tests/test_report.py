@@ -1,0 +1,146 @@
+"""`scenevggt report`, `eval --html`, `diff --html`: one self-contained page, its content, and the demo's page in
+a real headless Chromium (no console errors, no request, not blank, every panel drawn)."""
+
+from __future__ import annotations
+
+import base64
+import gzip
+import json
+import re
+
+import numpy as np
+import pytest
+
+from browser_check import chromium_path, visit
+from replay_testkit import PLANTED_OFFSET, make_input, replay_to
+from scenevggt.cli import main
+from scenevggt.report import load_report_data, run_report_html
+from scenevggt.report.data import ReportData
+from scenevggt.report.figures import TITLES
+from scenevggt.report.subsample import MAX_MAP_POINTS, MAX_POSES, even_indices
+
+
+def figures_of(page: str) -> dict[str, dict]:
+    """The figures a page hands to Plotly, decoded as the page's loader does."""
+    blob = re.search(r"id='figures-gz'>([^<]*)<", page).group(1)
+    return {f["div"]: f["figure"] for f in json.loads(gzip.decompress(base64.b64decode(blob)))}
+
+
+def decoded(array) -> np.ndarray:
+    """Plotly's typed-array JSON ({dtype, bdata}) or a plain list, as numpy."""
+    if isinstance(array, dict):
+        return np.frombuffer(base64.b64decode(array["bdata"]), dtype=np.dtype(array["dtype"]))
+    return np.asarray(array, dtype=np.float64)
+
+
+@pytest.fixture(scope="module")
+def scripted(tmp_path_factory):
+    d = tmp_path_factory.mktemp("report")
+    rec = make_input(d / "in.mcap", frames=12, with_gt_objects=True)
+    out = d / "out.mcap"
+    replay_to(rec, out)
+    return rec, out, d
+
+
+def test_page_is_self_contained_deterministic_and_holds_every_panel(scripted):
+    rec, out, d = scripted
+    page = run_report_html(load_report_data(out, rec))
+    assert page == run_report_html(load_report_data(out, rec))  # same run, same bytes
+    # nothing to fetch: no external script, style, image or link; everything is inline
+    assert not re.search(r"<script[^>]+src=|<link|<img|<iframe|url\(", page)
+    figures = figures_of(page)
+    assert sorted(figures) == sorted(f"plot-{k}" for k in TITLES)
+    assert {f["layout"]["title"]["text"] for f in figures.values()} == set(TITLES.values())
+    # the top view draws the estimate after eval's alignment (sim3 removes the planted constant offset)
+    top = {t["name"]: t for t in figures["plot-trajectory-top"]["data"]}
+    gt, est = top["ground truth"], top["estimate (sim3-aligned)"]
+    np.testing.assert_allclose(decoded(est["x"]), decoded(gt["x"]), atol=1e-6)
+    errors = {t["name"]: t for t in figures["plot-errors"]["data"]}
+    assert decoded(errors["translation error [m]"]["y"]).max() < 1e-6
+    # provenance and the headline metrics with their thresholds
+    for text in ("out.mcap", "in.mcap", "weights digest", "code version", "free-seat precision (safety)",
+                 "free-seat recall (usefulness)", "&gt;= 0.99", "configuration"):
+        assert text in page, text
+
+
+def test_without_ground_truth_the_panels_that_need_it_are_left_out_with_a_note(scripted):
+    _, out, _ = scripted
+    page = run_report_html(load_report_data(out))
+    figures = figures_of(page)
+    assert "plot-errors" not in figures and "plot-trajectory-top" in figures
+    assert "no ground truth given" in page
+    names = [t["name"] for t in figures["plot-trajectory-top"]["data"]]
+    assert "estimate" in names and "ground truth" not in names
+    est = next(t for t in figures["plot-trajectory-top"]["data"] if t["name"] == "estimate")
+    assert decoded(est["x"])[0] == pytest.approx(PLANTED_OFFSET[0], abs=1e-9)  # unaligned: gt_pose(0) + offset
+
+
+def test_big_runs_are_subsampled_and_say_so(scripted):
+    _, out, _ = scripted
+    small = load_report_data(out)
+    n, m = 10_000, 1_000_000
+    rng = np.random.default_rng(0)
+    big = ReportData(small.path, None, small.replay, small.start_ns, np.arange(n) / 30.0,
+                     np.cumsum(rng.normal(0, 0.01, (n, 3)), 0), rng.uniform(-3, 3, (m, 3)).astype(np.float32),
+                     rng.integers(0, 255, (m, 3), dtype=np.uint8), small.objects, small.events, small.seats,
+                     small.diagnostics, note_no_gt=small.note_no_gt)
+    page = run_report_html(big)
+    assert len(page) < 15e6
+    assert f"{MAX_POSES} of {n} poses" in page and f"{MAX_MAP_POINTS} of {m} map points" in page
+    three = {t["name"]: t for t in figures_of(page)["plot-trajectory-3d"]["data"]}
+    assert len(decoded(three["map points"]["x"])) == MAX_MAP_POINTS
+    idx = even_indices(n, 50)
+    assert idx[0] == 0 and idx[-1] == n - 1 and len(idx) == 50 and np.all(np.diff(idx) > 0)
+
+
+def test_cli_report_eval_html_diff_html_and_errors(scripted, tmp_path, capsys):
+    rec, out, _ = scripted
+    page = tmp_path / "r.html"
+    assert main(["report", str(out), "--gt", str(rec), "-o", str(page)]) == 0
+    assert f"report: {page}" in capsys.readouterr().out
+    assert main(["report", str(out), "-o", str(page)]) == 2  # exists
+    assert "already exists" in capsys.readouterr().err
+    assert main(["report", str(rec), "-o", str(tmp_path / "x.html")]) == 2  # an input, not a replay output
+    assert "no estimated poses" in capsys.readouterr().err and not (tmp_path / "x.html").exists()
+    assert main(["eval", str(out), "--gt", str(rec), "--html", str(tmp_path / "e.html")]) == 0
+    assert figures_of((tmp_path / "e.html").read_text()).keys() == figures_of(page.read_text()).keys()
+    other = tmp_path / "other.mcap"
+    replay_to(rec, other, pipeline=None, block_size=3)  # other block boundaries: objects / seats differ
+    diff_page = tmp_path / "d.html"
+    rc = main(["diff", str(out), str(other), "--html", str(diff_page)])
+    text = diff_page.read_text()
+    assert rc == 1 and "DIFFERENT (outside tolerance)" in text and "<td>DIFF</td>" in text
+    figures = figures_of(text)
+    assert "plot-diff-top" in figures and "plot-diff-distance" in figures
+    names = [t["name"] for t in figures["plot-diff-top"]["data"]]
+    assert "A" in names and "B" in names
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if chromium_path() is None:
+        pytest.fail("chromium not found: install Debian's chromium (README, test setup)")
+    return visit
+
+
+def test_browser_checks_catch_planted_faults(browser, tmp_path):
+    bad = tmp_path / "bad.html"
+    bad.write_text("<html><body><img src='http://127.0.0.1:9/x.png'><script>console.error('planted');"
+                   "document.body.dataset.rendered='ok'</script></body></html>")
+    v = browser(bad, tmp_path, timeout_s=30)
+    assert v.console_errors and any("127.0.0.1:9" in u for u in v.requests)
+    assert v.pixel_std < 1.0 and v.plot_titles == []  # a blank page is seen as blank
+
+
+def test_demo_report_in_headless_chromium(browser, tmp_path_factory):
+    d = tmp_path_factory.mktemp("demo_report")
+    out = d / "demo.mcap"
+    assert main(["demo", "-o", str(out), "--frames", "45", "--width", "160", "--height", "120", "--no-progress"]) == 0
+    page = d / "demo.html"
+    assert main(["report", str(out), "--gt", str(d / "demo.input.mcap"), "-o", str(page)]) == 0
+    v = browser(page, d)
+    print(f"report screenshot: {v.screenshot}")
+    assert v.console_errors == [] and v.requests == [] and v.rendered == "ok"
+    assert sorted(v.plot_titles) == sorted(TITLES.values())  # every panel drawn by Plotly
+    assert v.section_ids[0] == "summary"
+    assert v.pixel_std > 10 and v.distinct_colours > 200, (v.pixel_std, v.distinct_colours)
