@@ -47,7 +47,7 @@ def make_input(path: Path, frames: int = 12, *, with_depth: bool = True, with_ca
             rgb = np.zeros((H, W, 3), dtype=np.uint8)
             rgb[..., 0] = (np.arange(W) * 7 + i * 3) % 256
             rgb[..., 1] = (np.arange(H)[:, None] * 11 + i) % 256
-            rgb[..., 2] = 40 + i
+            rgb[..., 2] = (40 + i) % 256
             ok, png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
             assert ok
             if with_color:

@@ -22,8 +22,9 @@ def test_demo_end_to_end(tmp_path, capsys, assert_valid_mcap):
         assert topic in topics
     se3 = float(re.search(r"ATE \(se3.*RMSE ([0-9.]+) m", text).group(1))
     sim3 = float(re.search(r"ATE \(sim3.*RMSE ([0-9.]+) m", text).group(1))
-    assert se3 < 0.01 and sim3 < 0.01, text
+    assert se3 < 0.006 and sim3 < 0.006, text  # measured 2.2 mm and 2.1 mm
     assert "objects:" in text and "90 frames" in text
+    assert re.search(r"free seats: agreement [0-9.]+ .*precision [0-9.]+ \(safety.*recall [0-9.]+ \(usefulness", text)
     assert re.search(r"\d+ free seats? of \d+ known", text) and re.search(r"(free|occupied) chair [0-9.]+ m", text), text
     # A second run refuses to overwrite without --force, and leaves the files alone.
     before = out.stat().st_mtime_ns

@@ -8,10 +8,10 @@ import pytest
 
 from converters.synthetic.config import SynthConfig
 from converters.synthetic.write_mcap import generate_synthetic_mcap
+from data_schemas.records import SeatAnswer
 from scenevggt.config import PipelineConfig
 from scenevggt.pipeline.factory import build_pipeline
 from scenevggt.semantics.config import SemanticsConfig
-from data_schemas.records import SeatAnswer
 from scenevggt.semantics.scoring import score_pipeline_on_recording, seat_block_counts
 
 

@@ -80,14 +80,16 @@ def diff_panels(a: ReportData, b: ReportData, align: str) -> list[Panel]:
         runs = {}
         for name, run in (("A", a), ("B", b)):
             timeline = sorted(getattr(run, attr), key=lambda x: x[0])
-            for oid, rows in state_runs(timeline, id_of, value_of, a.start_ns, max(end_time_s(a), end_time_s(b))).items():
+            end = max(end_time_s(a), end_time_s(b))
+            for oid, rows in state_runs(timeline, id_of, value_of, a.start_ns, end).items():
                 runs[(oid, name)] = rows
         if not runs:
             panels.append(Panel(key, DIFF_TITLES[key], None, f"neither run has {attr}"))
             continue
         runs = dict(sorted(runs.items()))
         fig = go.Figure(state_bars(go, runs, lambda k_: f"{label} {k_[0]} {k_[1]}", colours))
-        fig.update_layout(title=dict(text=DIFF_TITLES[key]), xaxis_title="time [s]", height=max(300, 80 + 22 * len(runs)),
+        fig.update_layout(title=dict(text=DIFF_TITLES[key]), xaxis_title="time [s]",
+                          height=max(300, 80 + 22 * len(runs)),
                           yaxis=dict(type="category", categoryorder="array",
                                      categoryarray=[f"{label} {k_[0]} {k_[1]}" for k_ in runs]))
         panels.append(Panel(key, DIFF_TITLES[key], fig))

@@ -109,10 +109,12 @@ def trajectory_panels(data: ReportData) -> list[Panel]:
     if gt is not None:
         top.add_trace(go.Scatter(x=gt[:, i], y=gt[:, j], mode="lines", name="ground truth",
                                  line=dict(color="#333333", width=2)))
-    top.add_trace(go.Scatter(x=est[:, i], y=est[:, j], mode="lines", name=est_name, line=dict(color="#1f77b4", width=2)))
+    top.add_trace(go.Scatter(x=est[:, i], y=est[:, j], mode="lines", name=est_name,
+                             line=dict(color="#1f77b4", width=2)))
     for a, b, label in _moves(data, matrix):
         top.add_trace(go.Scatter(x=[a[i], b[i]], y=[a[j], b[j]], mode="lines+markers", name=label,
-                                 line=dict(color="#9467bd", dash="dot"), marker=dict(symbol=["circle-open", "diamond"])))
+                                 line=dict(color="#9467bd", dash="dot"),
+                                 marker=dict(symbol=["circle-open", "diamond"])))
     top.update_layout(title=dict(text=TITLES["trajectory-top"]), xaxis_title=f"{names[i]} [m]",
                       yaxis_title=f"{names[j]} [m]", yaxis=dict(scaleanchor="x", scaleratio=1), height=520)
     three = go.Figure()
@@ -125,8 +127,8 @@ def trajectory_panels(data: ReportData) -> list[Panel]:
     three.add_trace(go.Scatter3d(x=est[:, 0], y=est[:, 1], z=est[:, 2], mode="lines", name=est_name,
                                  line=dict(color="#1f77b4", width=4)))
     for a, b, label in _moves(data, matrix):
-        three.add_trace(go.Scatter3d(x=[a[0], b[0]], y=[a[1], b[1]], z=[a[2], b[2]], mode="lines+markers", name=label,
-                                     line=dict(color="#9467bd", width=5), marker=dict(size=3)))
+        three.add_trace(go.Scatter3d(x=[a[0], b[0]], y=[a[1], b[1]], z=[a[2], b[2]], mode="lines+markers",
+                                     name=label, line=dict(color="#9467bd", width=5), marker=dict(size=3)))
     three.update_layout(title=dict(text=TITLES["trajectory-3d"]), height=620,
                         scene=dict(aspectmode="data", xaxis_title="x [m]", yaxis_title="y [m]", zaxis_title="z [m]"))
     note = data.note_no_gt if data.gt is None else ""
@@ -264,7 +266,8 @@ def seat_panel(data: ReportData) -> Panel:
     from html import escape
 
     timeline = sorted(data.seats, key=lambda x: x[0])
-    runs = dict(sorted(state_runs(timeline, lambda s: s.seat_id, lambda s: s.status, data.start_ns, end_time_s(data)).items()))
+    runs = state_runs(timeline, lambda s: s.seat_id, lambda s: s.status, data.start_ns, end_time_s(data))
+    runs = dict(sorted(runs.items()))
     label = lambda sid: f"seat {sid}"  # noqa: E731
     fig = go.Figure(state_bars(go, runs, label, SEAT_COLOURS))
     spoken = _spoken(data)
@@ -289,7 +292,8 @@ def diagnostics_panel(data: ReportData) -> Panel:
     fig = make_subplots(rows=2, cols=1, shared_xaxes=True, vertical_spacing=0.1)
     for key in STAGE_KEYS:
         if any(key in spans[k][2] for k in idx):
-            fig.add_trace(go.Bar(x=blocks, y=[float(spans[k][2].get(key, 0.0)) for k in idx], name=key), row=1, col=1)
+            fig.add_trace(go.Bar(x=blocks, y=[float(spans[k][2].get(key, 0.0)) for k in idx], name=key),
+                          row=1, col=1)
     if any("block.total_s" in spans[k][2] for k in idx):
         fig.add_trace(go.Scatter(x=blocks, y=[float(spans[k][2].get("block.total_s", np.nan)) for k in idx],
                                  mode="lines", name="block.total_s", line=dict(color="#000000")), row=1, col=1)

@@ -98,7 +98,8 @@ def summary_html(data: ReportData, subsampled: list[str]) -> str:
     metrics = headline_metrics(data)
     judged = "".join(
         f"<tr class='{t.judge(metrics.get(t.key)).lower().replace('/', '')}'><th>{escape(t.label)}</th>"
-        f"<td>{escape(_fmt(metrics.get(t.key)))}</td><td>{escape(t.text())}</td><td>{t.judge(metrics.get(t.key))}</td></tr>"
+        f"<td>{escape(_fmt(metrics.get(t.key)))}</td><td>{escape(t.text())}</td>"
+        f"<td>{t.judge(metrics.get(t.key))}</td></tr>"
         for t in THRESHOLDS if t.key in metrics)
     notes = [data.note_no_gt] if data.note_no_gt else []
     notes += [f"subsampled for the page: {s}" for s in dict.fromkeys(subsampled)]
