@@ -98,7 +98,7 @@ def test_recording_a_file_is_deterministic_and_jpeg_quality_applies(tmp_path):
     assert size(low) < size(a)
     err_hi = np.mean([np.abs(f.rgb.astype(int) - r).mean() for f, r in zip(FrameSource(a), decoded)])
     err_lo = np.mean([np.abs(f.rgb.astype(int) - r).mean() for f, r in zip(FrameSource(low), decoded)])
-    assert err_hi < err_lo and err_hi < 3.0
+    assert err_hi < 1.5 < err_lo  # measured 0.63 at quality 95, 2.9 at quality 20
     assert all(m.message.format == "jpeg" for m in McapFile(a).messages([T.COLOR_IMAGE]))
 
 
