@@ -245,7 +245,7 @@ def object_panel(data: ReportData) -> Panel:
                                              line=dict(width=1, color="#ffffff"))))
     fig.update_layout(title=dict(text=TITLES["objects"]), xaxis_title="time [s]",
                       yaxis=dict(type="category", categoryorder="array", categoryarray=[label(k) for k in runs]),
-                      height=max(300, 80 + 26 * len(runs)))
+                      height=max(320, 110 + 30 * len(runs)))
     return Panel("objects", TITLES["objects"], fig,
                  html="<p class='note'>moved objects: a dotted line from the old place to the new in the top view</p>")
 
@@ -275,7 +275,7 @@ def seat_panel(data: ReportData) -> Panel:
                              name="spoken answer (below)", marker=dict(symbol="star", size=12, color="#17becf")))
     fig.update_layout(title=dict(text=TITLES["seats"]), xaxis_title="time [s]",
                       yaxis=dict(type="category", categoryorder="array", categoryarray=[label(k) for k in runs]),
-                      height=max(260, 80 + 26 * len(runs)))
+                      height=max(300, 110 + 34 * len(runs)))
     items = "".join(f"<li><pre>{escape(text)}</pre></li>" for _, text in spoken)
     return Panel("seats", TITLES["seats"], fig, html=f"<p>What the user hears:</p><ol class='spoken'>{items}</ol>")
 
