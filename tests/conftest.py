@@ -41,3 +41,11 @@ def assert_valid_mcap():
     return check
 
 torch.set_num_threads(1)  # two test workers share the CI machine's two cores
+
+
+def pytest_terminal_summary(terminalreporter):
+    """List the files tests kept for people to look at (`record_property("artifact", path)`), also under xdist."""
+    paths = [value for report in terminalreporter.stats.get("passed", []) + terminalreporter.stats.get("failed", [])
+             for name, value in getattr(report, "user_properties", []) if name == "artifact"]
+    for path in dict.fromkeys(paths):
+        terminalreporter.write_line(f"artifact: {path}")

@@ -78,7 +78,7 @@ def test_without_ground_truth_the_panels_that_need_it_are_left_out_with_a_note(s
 def test_big_runs_are_subsampled_and_say_so(scripted):
     _, out, _ = scripted
     small = load_report_data(out)
-    n, m = 10_000, 1_000_000
+    n, m = 5000, 200_000  # both past the limits (benchmarks/report_speed.py measures 10 000 / 1 M)
     rng = np.random.default_rng(0)
     big = ReportData(small.path, None, small.replay, small.start_ns, np.arange(n) / 30.0,
                      np.cumsum(rng.normal(0, 0.01, (n, 3)), 0), rng.uniform(-3, 3, (m, 3)).astype(np.float32),
@@ -89,6 +89,8 @@ def test_big_runs_are_subsampled_and_say_so(scripted):
     assert f"{MAX_POSES} of {n} poses" in page and f"{MAX_MAP_POINTS} of {m} map points" in page
     three = {t["name"]: t for t in figures_of(page)["plot-trajectory-3d"]["data"]}
     assert len(decoded(three["map points"]["x"])) == MAX_MAP_POINTS
+    colours = three["map points"]["marker"]["color"]  # each point in its own colour
+    assert len(colours) == MAX_MAP_POINTS and colours[-1] == "rgb({},{},{})".format(*big.map_colors[-1])
     idx = even_indices(n, 50)
     assert idx[0] == 0 and idx[-1] == n - 1 and len(idx) == 50 and np.all(np.diff(idx) > 0)
 
@@ -104,6 +106,15 @@ def test_cli_report_eval_html_diff_html_and_errors(scripted, tmp_path, capsys):
     assert "no estimated poses" in capsys.readouterr().err and not (tmp_path / "x.html").exists()
     assert main(["eval", str(out), "--gt", str(rec), "--html", str(tmp_path / "e.html")]) == 0
     assert figures_of((tmp_path / "e.html").read_text()).keys() == figures_of(page.read_text()).keys()
+    from scenevggt.eval.trajectory_io import load_trajectory, write_tum
+
+    gt_txt, est_txt = tmp_path / "gt.txt", tmp_path / "est.txt"
+    write_tum(gt_txt, load_trajectory(rec, "gt"))
+    write_tum(est_txt, load_trajectory(out, "raw"))
+    assert main(["report", str(out), "--gt", str(gt_txt), "-o", str(tmp_path / "t.html")]) == 0  # TUM ground truth
+    assert "plot-errors" in figures_of((tmp_path / "t.html").read_text())
+    assert main(["eval", str(est_txt), "--gt", str(gt_txt), "--html", str(tmp_path / "n.html")]) == 2
+    assert "not an MCAP file" in capsys.readouterr().err and not (tmp_path / "n.html").exists()
     other = tmp_path / "other.mcap"
     replay_to(rec, other, pipeline=None, block_size=3)  # other block boundaries: objects / seats differ
     diff_page = tmp_path / "d.html"
@@ -132,7 +143,7 @@ def test_browser_checks_catch_planted_faults(browser, tmp_path):
     assert v.pixel_std < 1.0 and v.plot_titles == []  # a blank page is seen as blank
 
 
-def test_demo_report_in_headless_chromium(browser, tmp_path_factory):
+def test_demo_report_in_headless_chromium(browser, tmp_path_factory, record_property):
     d = tmp_path_factory.mktemp("demo_report")
     out = d / "demo.mcap"
     assert main(["demo", "-o", str(out), "--frames", "45", "--width", "160", "--height", "120", "--no-progress"]) == 0
@@ -140,6 +151,7 @@ def test_demo_report_in_headless_chromium(browser, tmp_path_factory):
     assert main(["report", str(out), "--gt", str(d / "demo.input.mcap"), "-o", str(page)]) == 0
     v = browser(page, d)
     print(f"report screenshot: {v.screenshot}")
+    record_property("artifact", str(v.screenshot))  # listed at the end of the run (tests/conftest.py)
     assert v.console_errors == [] and v.requests == [] and v.rendered == "ok"
     assert sorted(v.plot_titles) == sorted(TITLES.values())  # every panel drawn by Plotly
     assert v.section_ids[0] == "summary"

@@ -134,6 +134,9 @@ def load_report_data(path: str | os.PathLike, gt_path: str | os.PathLike | None 
     gt_path = Path(gt_path)
     if not gt_path.is_file():
         raise InputError(f"{gt_path}: no such file")
+    if gt_path.suffix.lower() in (".txt", ".tum"):  # a TUM trajectory: poses only
+        data.gt = _compare_with_ground_truth(path, gt_path, start, eval_options)
+        return data
     if T.GT_POSE not in McapFile(gt_path).topics():
         data.note_no_gt = f"{gt_path.name} has no ground-truth poses ({T.GT_POSE}): trajectory error is left out"
     else:

@@ -8,7 +8,7 @@ import numpy as np
 
 from .data import ReportData
 from .figures import (SEAT_COLOURS, STATE_COLOURS, Panel, end_time_s, map_sample, plotly_go, state_bars, state_runs,
-                      top_view_axes)
+                      top_view_axes, with_point_colours)
 from .page import build_page
 from .subsample import MAX_ERROR_SAMPLES, MAX_POSES, even_indices, kept_note
 
@@ -61,7 +61,7 @@ def diff_panels(a: ReportData, b: ReportData, align: str) -> list[Panel]:
     top = go.Figure()
     if len(pts):
         top.add_trace(go.Scattergl(x=pts[:, i], y=pts[:, j], mode="markers", name="A's map points",
-                                   marker=dict(size=2, color=colours or "#9e9e9e"), hoverinfo="skip", opacity=0.5))
+                                   marker=dict(size=2, color="#9e9e9e"), hoverinfo="skip", opacity=0.5))
     top.add_trace(go.Scatter(x=pa[idx, i], y=pa[idx, j], mode="lines", name="A", line=dict(color="#333333", width=3)))
     top.add_trace(go.Scatter(x=pb[idx, i], y=pb[idx, j], mode="lines", name=f"B ({align}-aligned)" if align != "none"
                              else "B", line=dict(color="#d62728", width=2, dash="dash")))
@@ -72,7 +72,7 @@ def diff_panels(a: ReportData, b: ReportData, align: str) -> list[Panel]:
                                 line=dict(color="#d62728")))
     dist.update_layout(title=dict(text=DIFF_TITLES["diff-distance"]), xaxis_title="time [s]",
                        yaxis_title="distance [m]", height=360)
-    panels = [Panel("diff-top", DIFF_TITLES["diff-top"], top, subsampled=notes),
+    panels = [Panel("diff-top", DIFF_TITLES["diff-top"], with_point_colours(top, colours), subsampled=notes),
               Panel("diff-distance", DIFF_TITLES["diff-distance"], dist)]
     for key, attr, colours, id_of, value_of, label in (
             ("diff-objects", "objects", STATE_COLOURS, lambda o: o.object_id, lambda o: o.state, "object"),

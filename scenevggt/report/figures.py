@@ -33,7 +33,7 @@ STAGE_KEYS = ("geometry.total_s", "map.update_s", "semantics.stage_s")  # the st
 class Panel:
     key: str
     title: str
-    figure: Any | None = None  # a plotly Figure; None: the panel is left out and `note` says why
+    figure: Any | None = None  # a plotly Figure (or its dict); None: the panel is left out and `note` says why
     note: str = ""
     html: str = ""  # extra content below the figure (already escaped)
     subsampled: list[str] = field(default_factory=list)
@@ -50,6 +50,15 @@ def top_view_axes(positions: np.ndarray) -> tuple[int, int]:
     spread = np.ptp(positions, axis=0) if len(positions) > 1 else np.ones(3)
     a, b = sorted(np.argsort(spread)[-2:])
     return int(a), int(b)
+
+
+def with_point_colours(fig, colours: list[str] | None):
+    """The figure as a dict, its first trace (the map points) given per-point colours afterwards: Plotly's
+    Python validation of 30 000 colour strings takes seconds, and plotly.js checks them anyway."""
+    out = fig.to_plotly_json()
+    if colours is not None and out["data"] and out["data"][0].get("name", "").endswith("map points"):
+        out["data"][0]["marker"]["color"] = colours
+    return out
 
 
 def _apply(matrix: np.ndarray | None, points: np.ndarray) -> np.ndarray:
@@ -105,7 +114,7 @@ def trajectory_panels(data: ReportData) -> list[Panel]:
     top = go.Figure()
     if len(pts):
         top.add_trace(go.Scattergl(x=pts[:, i], y=pts[:, j], mode="markers", name="map points",
-                                   marker=dict(size=2, color=colours or "#9e9e9e"), hoverinfo="skip"))
+                                   marker=dict(size=2, color="#9e9e9e"), hoverinfo="skip"))
     if gt is not None:
         top.add_trace(go.Scatter(x=gt[:, i], y=gt[:, j], mode="lines", name="ground truth",
                                  line=dict(color="#333333", width=2)))
@@ -120,7 +129,7 @@ def trajectory_panels(data: ReportData) -> list[Panel]:
     three = go.Figure()
     if len(pts):
         three.add_trace(go.Scatter3d(x=pts[:, 0], y=pts[:, 1], z=pts[:, 2], mode="markers", name="map points",
-                                     marker=dict(size=1.5, color=colours or "#9e9e9e"), hoverinfo="skip"))
+                                     marker=dict(size=1.5, color="#9e9e9e"), hoverinfo="skip"))
     if gt is not None:
         three.add_trace(go.Scatter3d(x=gt[:, 0], y=gt[:, 1], z=gt[:, 2], mode="lines", name="ground truth",
                                      line=dict(color="#333333", width=4)))
@@ -132,8 +141,9 @@ def trajectory_panels(data: ReportData) -> list[Panel]:
     three.update_layout(title=dict(text=TITLES["trajectory-3d"]), height=620,
                         scene=dict(aspectmode="data", xaxis_title="x [m]", yaxis_title="y [m]", zaxis_title="z [m]"))
     note = data.note_no_gt if data.gt is None else ""
-    return [Panel("trajectory-top", TITLES["trajectory-top"], top, note, subsampled=notes),
-            Panel("trajectory-3d", TITLES["trajectory-3d"], three, note, subsampled=notes)]
+    return [Panel("trajectory-top", TITLES["trajectory-top"], with_point_colours(top, colours), note, subsampled=notes),
+            Panel("trajectory-3d", TITLES["trajectory-3d"], with_point_colours(three, colours), note,
+                  subsampled=notes)]
 
 
 def _block_spans(data: ReportData) -> list[tuple[float, float, dict]]:
