@@ -7,6 +7,7 @@ import base64
 import gzip
 import json
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -73,6 +74,11 @@ def test_without_ground_truth_the_panels_that_need_it_are_left_out_with_a_note(s
     assert "estimate" in names and "ground truth" not in names
     est = next(t for t in figures["plot-trajectory-top"]["data"] if t["name"] == "estimate")
     assert decoded(est["x"])[0] == pytest.approx(PLANTED_OFFSET[0], abs=1e-9)  # unaligned: gt_pose(0) + offset
+    # a run without a segmenter or diagnostics: those panels are left out, each with its reason
+    bare = run_report_html(replace(load_report_data(out), objects=[], events=[], seats=[], diagnostics=[]))
+    assert sorted(figures_of(bare)) == ["plot-trajectory-3d", "plot-trajectory-top"]
+    for reason in ("no object states (no segmenter)", "no seat answers (no segmenter)", "no diagnostics channel"):
+        assert reason in bare
 
 
 def test_big_runs_are_subsampled_and_say_so(scripted):
