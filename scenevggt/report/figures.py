@@ -261,7 +261,7 @@ def object_panel(data: ReportData) -> Panel:
 
 
 def _spoken(data: ReportData, count: int = 4) -> list[tuple[float, str]]:
-    from scenevggt.semantics.seat_answers_file import TimedSeatAnswer, format_answer
+    from scenevggt.eval.seat_answers_file import TimedSeatAnswer, format_answer
 
     timeline = sorted(data.seats, key=lambda x: x[0])
     picks = sorted({int(k) for k in np.round(np.linspace(0, len(timeline) - 1, min(count, len(timeline))))})
