@@ -85,8 +85,8 @@ class PhoneCaptureWriter:
         self.writer.write(T.DEPTH_CONFIDENCE, msg, t_ns)
 
     def pose(self, t_ns: int, T_world_camera: np.ndarray) -> None:
-        self.writer.write(T.GT_POSE, pose_in_frame(t_ns, T.WORLD_FRAME, T_world_camera), t_ns)
-        self.writer.write(T.GT_TF, frame_transforms(t_ns, T.WORLD_FRAME, T.GT_CAMERA_FRAME, T_world_camera), t_ns)
+        self.writer.write(T.GT_POSE, pose_in_frame(t_ns, T.GT_WORLD_FRAME, T_world_camera), t_ns)
+        self.writer.write(T.GT_TF, frame_transforms(t_ns, T.GT_WORLD_FRAME, T.GT_CAMERA_FRAME, T_world_camera), t_ns)
 
     def imu(self, sample: ImuSample) -> None:
         self.writer.write(T.IMU, imu_message(sample), sample.timestamp_ns)

@@ -168,10 +168,10 @@ def write_recording(plan: RecordingPlan, output: Path, *, force: bool = False, c
                             out.write(TOP.DEPTH_IMAGE, next(images), t)
                             stats.depth += 1
                         elif kind == "tf":
-                            out.write(TOP.GT_TF, frame_transforms(t, TOP.WORLD_FRAME, TOP.GT_CAMERA_FRAME,
+                            out.write(TOP.GT_TF, frame_transforms(t, TOP.GT_WORLD_FRAME, TOP.GT_CAMERA_FRAME,
                                                                   src.T_world_camera), t)
                         elif kind == "pose":
-                            out.write(TOP.GT_POSE, pose_in_frame(t, TOP.WORLD_FRAME, src.T_world_camera), t)
+                            out.write(TOP.GT_POSE, pose_in_frame(t, TOP.GT_WORLD_FRAME, src.T_world_camera), t)
                             stats.poses += 1
                         else:
                             out.write(TOP.IMU, imu_message(src), t)

@@ -2,6 +2,11 @@
 
 Encoding is canonical (sorted keys, fixed separators, floats rounded to fixed digits) so that the same
 values always give the same bytes.
+
+A field without a value (None, or a non-finite float) is left out of the message, never written as
+null: Foxglove and Lichtblick read one type string per field (no `["number", "null"]`), so every
+schema here keeps to the subset `schema_subset.foxglove_schema_problems` checks. Readers treat a
+missing optional field as None, and still accept the nulls that files written before this rule hold.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from .errors import ContractError
 from .records import ChangeEvent, ImuSample, ObjectState, SeatAnswer
 
 _VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
-_NULLABLE_NUM = {"type": ["number", "null"]}
+_OPTIONAL_NUM = {"type": "number", "description": "left out when unknown"}
 
 _OBJECT_STATE = {
     "type": "object",
@@ -24,7 +29,7 @@ _OBJECT_STATE = {
         "state": {"type": "string", "enum": ["RECENT", "RETAINED", "REMOVED"]},
         "confidence": {"type": "number"}, "position": _VEC3, "box_min": _VEC3, "box_max": _VEC3,
         "first_seen_ns": {"type": "integer"}, "last_seen_ns": {"type": "integer"},
-        "distance_m": _NULLABLE_NUM, "bearing_deg": _NULLABLE_NUM,
+        "distance_m": _OPTIONAL_NUM, "bearing_deg": _OPTIONAL_NUM,
     },
     "required": ["object_id", "class_name", "state", "confidence", "position"],
 }
@@ -33,7 +38,7 @@ _EVENT = {
     "properties": {
         "timestamp_ns": {"type": "integer"}, "object_id": {"type": "integer"}, "class_name": {"type": "string"},
         "kind": {"type": "string", "enum": ["appeared", "left_view", "reappeared", "removed", "moved"]},
-        "position": {"type": ["array", "null"], "items": {"type": "number"}}, "detail": {"type": "string"},
+        "position": dict(_VEC3, description="left out when unknown"), "detail": {"type": "string"},
     },
     "required": ["timestamp_ns", "object_id", "class_name", "kind"],
 }
@@ -42,7 +47,7 @@ _SEAT = {
     "properties": {
         "seat_id": {"type": "integer"}, "class_name": {"type": "string"},
         "status": {"type": "string", "enum": ["free", "occupied", "unknown"]}, "position": _VEC3,
-        "distance_m": _NULLABLE_NUM, "bearing_deg": _NULLABLE_NUM,
+        "distance_m": _OPTIONAL_NUM, "bearing_deg": _OPTIONAL_NUM,
         "occupant_ids": {"type": "array", "items": {"type": "integer"}},
     },
     "required": ["seat_id", "class_name", "status", "position"],
@@ -75,8 +80,16 @@ JSON_SCHEMAS: dict[str, dict[str, Any]] = {
     "scenevggt.Imu": {
         "title": "scenevggt.Imu", "type": "object",
         "properties": {"timestamp_ns": {"type": "integer"}, "linear_acceleration": _VEC3,
-                       "angular_velocity": {"type": ["array", "null"], "items": {"type": "number"}}},
+                       "angular_velocity": dict(_VEC3, description="left out when the IMU has no gyroscope")},
         "required": ["timestamp_ns", "linear_acceleration"],
+    },
+    "scenevggt.PoseError": {
+        "title": "scenevggt.PoseError",
+        "description": "one frame's raw pose against ground truth, after the SE3 fit published as world -> gt_world",
+        "type": "object",
+        "properties": {"timestamp_ns": {"type": "integer"}, "translation_m": {"type": "number"},
+                       "rotation_deg": {"type": "number"}},
+        "required": ["timestamp_ns", "translation_m", "rotation_deg"],
     },
     "scenevggt.Diagnostics": {
         "title": "scenevggt.Diagnostics",
@@ -95,8 +108,9 @@ def _canonical(value: Any) -> Any:
         if not math.isfinite(value):
             return None
         return round(value, _DIGITS) + 0.0
-    if isinstance(value, dict):
-        return {str(k): _canonical(v) for k, v in value.items()}
+    if isinstance(value, dict):  # no nulls: a field without a value is left out (see the module docstring)
+        items = ((str(k), _canonical(v)) for k, v in value.items())
+        return {k: v for k, v in items if v is not None}
     if isinstance(value, (list, tuple)):
         return [_canonical(v) for v in value]
     if hasattr(value, "item"):  # numpy scalar
@@ -166,8 +180,10 @@ def decode_instance_classes(msg: dict) -> dict[int, str]:
 
 
 def imu_message(sample: ImuSample) -> dict:
-    return {"timestamp_ns": sample.timestamp_ns, "linear_acceleration": list(sample.linear_acceleration),
-            "angular_velocity": None if sample.angular_velocity is None else list(sample.angular_velocity)}
+    msg = {"timestamp_ns": sample.timestamp_ns, "linear_acceleration": list(sample.linear_acceleration)}
+    if sample.angular_velocity is not None:
+        msg["angular_velocity"] = list(sample.angular_velocity)
+    return msg
 
 
 def decode_imu(msg: dict) -> ImuSample:

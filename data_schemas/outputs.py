@@ -5,6 +5,12 @@ before the data that uses it: TF (world -> camera), POSE_RAW, POSE_SMOOTHED, OUT
 Per block (log time = the block's last frame time): MAP_POINTS, OBJECTS_SCENE, OBJECT_STATES,
 CHANGE_EVENTS, SEATS, DIAGNOSTICS (the only non-deterministic channel).
 
+For viewers (`viewer_frames`; the README's "Foxglove" section draws the tree): TF_STATIC once before the
+first frame's TF; per block TRAJECTORY_RAW / _SMOOTHED / _GT (the path so far) and, every
+MAP_EVERY_BLOCKS blocks, MAP_ACCUMULATED; after the last block MAP_ACCUMULATED again, TF_GROUNDTRUTH
+and POSE_ERROR (these two are stamped with the first frame's and each frame's time, written last because
+the fit needs the whole run).
+
 Objects in the 3D scene: one entity `object/<id>` per object (a box plus a billboard label) in the world
 frame, coloured by state: RECENT green, RETAINED amber. An object that turns REMOVED, or that no longer
 appears in the object list, is deleted from the scene (a SceneEntityDeletion with its id) — it is gone
@@ -29,6 +35,7 @@ from . import topics as T
 from .json_messages import change_events_message, object_states_message, seat_answers_message
 from .messages import INSTANCE_ENCODING, frame_transforms, point_cloud, pose_in_frame, raw_image
 from .records import ObjectState
+from .viewer_frames import MapAccumulator, TrajectoryEncoder, groundtruth_transform, map_from_world, static_transforms
 
 # RGBA in [0, 1]
 STATE_COLORS: dict[str, tuple[float, float, float, float]] = {
@@ -39,9 +46,11 @@ STATE_COLORS: dict[str, tuple[float, float, float, float]] = {
 MIN_BOX_SIZE_M = 0.05  # a degenerate box (one point) is still visible
 LABEL_FONT_SIZE = 14.0
 
-PER_FRAME_TOPICS = (T.TF, T.POSE_RAW, T.POSE_SMOOTHED, T.OUT_INSTANCE_IMAGE)
-PER_BLOCK_TOPICS = (T.MAP_POINTS, T.OBJECTS_SCENE, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS, T.DIAGNOSTICS)
-OUTPUT_TOPICS = PER_FRAME_TOPICS + PER_BLOCK_TOPICS
+PER_FRAME_TOPICS = (T.TF_STATIC, T.TF, T.POSE_RAW, T.POSE_SMOOTHED, T.OUT_INSTANCE_IMAGE)
+PER_BLOCK_TOPICS = (T.MAP_POINTS, T.OBJECTS_SCENE, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS, T.DIAGNOSTICS,
+                    T.TRAJECTORY_RAW, T.TRAJECTORY_SMOOTHED, T.TRAJECTORY_GT, T.MAP_ACCUMULATED)
+FINAL_TOPICS = (T.TF_GROUNDTRUTH, T.POSE_ERROR)
+OUTPUT_TOPICS = PER_FRAME_TOPICS + PER_BLOCK_TOPICS + FINAL_TOPICS
 
 
 def entity_id(object_id: int) -> str:
@@ -49,7 +58,9 @@ def entity_id(object_id: int) -> str:
 
 
 def object_label(obj: ObjectState) -> str:
-    return f"{obj.class_name} #{obj.object_id} {obj.state} {obj.confidence:.2f}"
+    """Short, so labels stay readable in the 3D view; state and confidence are in the colour and the
+    object-states panel."""
+    return f"{obj.class_name} {obj.object_id}"
 
 
 def _object_entity(timestamp_ns: int, obj: ObjectState) -> SceneEntity:
@@ -76,6 +87,74 @@ def _object_entity(timestamp_ns: int, obj: ObjectState) -> SceneEntity:
         kv = entity.metadata.add()
         kv.key, kv.value = key, value
     return entity
+
+
+class ViewerChannels:
+    """Stateful: what the viewer channels need from earlier frames and blocks (see `viewer_frames`)."""
+
+    def __init__(self) -> None:
+        self.T_map_world: np.ndarray | None = None
+        self.raw = TrajectoryEncoder(T.WORLD_FRAME)
+        self.smoothed = TrajectoryEncoder(T.WORLD_FRAME)
+        self.gt = TrajectoryEncoder(T.GT_WORLD_FRAME)
+        self.map = MapAccumulator()
+        self.gt_by_time: dict[int, np.ndarray] = {}
+        self.raw_by_time: dict[int, np.ndarray] = {}
+        self.first_ns: int | None = None
+        self.last_ns: int | None = None
+
+    def add_ground_truth(self, timestamp_ns: int, T_gtworld_camera: np.ndarray | None) -> None:
+        """The input frame's ground-truth pose (replay feeds it as each frame goes into the pipeline)."""
+        if T_gtworld_camera is not None:
+            self.gt_by_time[int(timestamp_ns)] = np.asarray(T_gtworld_camera, dtype=np.float64)
+            self.gt.add(T_gtworld_camera)
+
+    def frame_messages(self, frame_pose: Any, topics: set[str] | None) -> list[tuple[str, Any, int]]:
+        t = int(frame_pose.timestamp_ns)
+        out: list[tuple[str, Any, int]] = []
+        if self.T_map_world is None:
+            self.T_map_world = map_from_world(frame_pose.T_world_camera_raw)
+            self.first_ns = t
+            if _enabled(T.TF_STATIC, topics):
+                out.append((T.TF_STATIC, static_transforms(t, self.T_map_world), t))
+        self.last_ns = t
+        self.raw.add(frame_pose.T_world_camera_raw)
+        self.smoothed.add(frame_pose.T_world_camera_smoothed)
+        self.raw_by_time[t] = np.asarray(frame_pose.T_world_camera_raw, dtype=np.float64)
+        return out
+
+    def block_messages(self, result: Any, topics: set[str] | None) -> list[tuple[str, Any, int]]:
+        t = int(result.timestamp_ns)
+        out: list[tuple[str, Any, int]] = []
+        for topic, trajectory in ((T.TRAJECTORY_RAW, self.raw), (T.TRAJECTORY_SMOOTHED, self.smoothed),
+                                  (T.TRAJECTORY_GT, self.gt)):
+            if trajectory.poses and _enabled(topic, topics):
+                out.append((topic, trajectory.message(t), t))
+        self.map.add(result.map_points, result.map_colors)
+        if self.map.due and _enabled(T.MAP_ACCUMULATED, topics):
+            out.append((T.MAP_ACCUMULATED, self.map.message(t), t))
+        return out
+
+    def matched_poses(self) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """(time, T_world_camera raw, T_gtworld_camera) for every output frame that has ground truth."""
+        return [(t, self.raw_by_time[t], self.gt_by_time[t]) for t in sorted(self.raw_by_time) if t in self.gt_by_time]
+
+    def final_messages(self, topics: set[str] | None, T_world_gtworld: np.ndarray | None = None,
+                       errors: list[tuple[int, float, float]] = ()) -> list[tuple[str, Any, int]]:
+        """After the last block: the accumulated map if not just sent, and the ground-truth fit when given
+        (`errors`: time, translation m, rotation deg per frame)."""
+        out: list[tuple[str, Any, int]] = []
+        if self.last_ns is None:
+            return out
+        if self.map.unpublished and _enabled(T.MAP_ACCUMULATED, topics):
+            out.append((T.MAP_ACCUMULATED, self.map.message(self.last_ns), self.last_ns))
+        if T_world_gtworld is not None and _enabled(T.TF_GROUNDTRUTH, topics):
+            out.append((T.TF_GROUNDTRUTH, groundtruth_transform(self.first_ns, T_world_gtworld), self.first_ns))
+        if _enabled(T.POSE_ERROR, topics):
+            for t, trans, rot in errors:
+                out.append((T.POSE_ERROR, {"timestamp_ns": int(t), "translation_m": float(trans),
+                                           "rotation_deg": float(rot)}, int(t)))
+        return out
 
 
 class ObjectSceneEncoder:
@@ -105,10 +184,11 @@ def _enabled(topic: str, topics: set[str] | None) -> bool:
     return topics is None or topic in topics
 
 
-def frame_output_messages(frame_pose: Any, topics: set[str] | None = None) -> list[tuple[str, Any, int]]:
-    """(topic, message, log_time_ns) for one FramePose, transform first."""
+def frame_output_messages(frame_pose: Any, topics: set[str] | None = None,
+                          viewer: ViewerChannels | None = None) -> list[tuple[str, Any, int]]:
+    """(topic, message, log_time_ns) for one FramePose, transforms first."""
     t = int(frame_pose.timestamp_ns)
-    out: list[tuple[str, Any, int]] = []
+    out: list[tuple[str, Any, int]] = viewer.frame_messages(frame_pose, topics) if viewer is not None else []
     if _enabled(T.TF, topics):
         out.append((T.TF, frame_transforms(t, T.WORLD_FRAME, T.CAMERA_FRAME, frame_pose.T_world_camera_raw), t))
     if _enabled(T.POSE_RAW, topics):
@@ -130,7 +210,8 @@ def diagnostics_message(timestamp_ns: int, block_index: int, values: dict[str, A
 
 
 def block_output_messages(result: Any, scene: ObjectSceneEncoder, topics: set[str] | None = None,
-                          extra_diagnostics: dict[str, Any] | None = None) -> list[tuple[str, Any, int]]:
+                          extra_diagnostics: dict[str, Any] | None = None,
+                          viewer: ViewerChannels | None = None) -> list[tuple[str, Any, int]]:
     """(topic, message, log_time_ns) for the per-block channels of one BlockResult."""
     t = int(result.timestamp_ns)
     out: list[tuple[str, Any, int]] = []
@@ -149,12 +230,14 @@ def block_output_messages(result: Any, scene: ObjectSceneEncoder, topics: set[st
         values = dict(result.diagnostics or {})
         values.update(extra_diagnostics or {})
         out.append((T.DIAGNOSTICS, diagnostics_message(t, result.block_index, values), t))
+    if viewer is not None:
+        out.extend(viewer.block_messages(result, topics))
     return out
 
 
 def write_block_result(writer: Any, result: Any, scene: ObjectSceneEncoder, *, topics: set[str] | None = None,
                        before_frame: Callable[[int], None] | None = None,
-                       extra_diagnostics: dict[str, Any] | None = None) -> int:
+                       extra_diagnostics: dict[str, Any] | None = None, viewer: ViewerChannels | None = None) -> int:
     """Write a whole BlockResult through an McapWriter; returns the number of messages written.
 
     `before_frame(t_ns)` runs before each frame's messages (replay uses it to interleave copied input
@@ -164,10 +247,10 @@ def write_block_result(writer: Any, result: Any, scene: ObjectSceneEncoder, *, t
     for frame_pose in sorted(result.frames, key=lambda f: int(f.timestamp_ns)):
         if before_frame is not None:
             before_frame(int(frame_pose.timestamp_ns))
-        for topic, message, t in frame_output_messages(frame_pose, topics):
+        for topic, message, t in frame_output_messages(frame_pose, topics, viewer):
             writer.write(topic, message, t)
             count += 1
-    for topic, message, t in block_output_messages(result, scene, topics, extra_diagnostics):
+    for topic, message, t in block_output_messages(result, scene, topics, extra_diagnostics, viewer):
         writer.write(topic, message, t)
         count += 1
     return count

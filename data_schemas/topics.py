@@ -33,10 +33,24 @@ OBJECT_STATES = "/scenevggt/objects/states"
 CHANGE_EVENTS = "/scenevggt/events"
 SEATS = "/scenevggt/seats"
 DIAGNOSTICS = "/scenevggt/diagnostics"
+# for viewers (Foxglove / Lichtblick), beside the data above; README "Foxglove" says how they fit together
+TF_STATIC = "/scenevggt/tf_static"  # once, at the first frame: map -> world (z up), camera -> camera_link
+TF_GROUNDTRUTH = "/scenevggt/tf_groundtruth"  # once, at the first frame time: world -> gt_world (SE3 fit)
+TRAJECTORY_RAW = "/scenevggt/trajectory/raw"  # the path so far, per block
+TRAJECTORY_SMOOTHED = "/scenevggt/trajectory/smoothed"
+TRAJECTORY_GT = "/scenevggt/trajectory/groundtruth"
+POSE_ERROR = "/scenevggt/pose/error"  # per frame, raw pose vs ground truth after the SE3 fit
+MAP_ACCUMULATED = "/scenevggt/map/accumulated"  # the whole map so far, bounded, every N blocks and at the end
 
 # --- frame ids (Foxglove transform tree) -------------------------------------------------------------
+# map (z up) -> world (the pipeline's OpenCV world) -> camera (optical: x right, y down, z forward)
+#                                                       -> camera_link (body: x forward, y left, z up)
+#                 world -> gt_world (ground truth's world) -> camera_gt
+MAP_FRAME = "map"
 WORLD_FRAME = "world"
 CAMERA_FRAME = "camera"
+CAMERA_BODY_FRAME = "camera_link"
+GT_WORLD_FRAME = "gt_world"
 DEPTH_CAMERA_FRAME = "depth_camera"
 GT_CAMERA_FRAME = "camera_gt"
 
@@ -87,6 +101,13 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(CHANGE_EVENTS, "scenevggt.ChangeEvents", _JSON),
         TopicSpec(SEATS, "scenevggt.SeatAnswers", _JSON),
         TopicSpec(DIAGNOSTICS, "scenevggt.Diagnostics", _JSON, deterministic=False),
+        TopicSpec(TF_STATIC, "foxglove.FrameTransforms", _PB),
+        TopicSpec(TF_GROUNDTRUTH, "foxglove.FrameTransforms", _PB),
+        TopicSpec(TRAJECTORY_RAW, "foxglove.PosesInFrame", _PB),
+        TopicSpec(TRAJECTORY_SMOOTHED, "foxglove.PosesInFrame", _PB),
+        TopicSpec(TRAJECTORY_GT, "foxglove.PosesInFrame", _PB),
+        TopicSpec(POSE_ERROR, "scenevggt.PoseError", _JSON),
+        TopicSpec(MAP_ACCUMULATED, "foxglove.PointCloud", _PB),
     ]
 }
 

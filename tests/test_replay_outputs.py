@@ -28,7 +28,7 @@ def test_scene_update_boxes_labels_colours_and_deletions():
     assert (cube.size.x, cube.size.y, cube.size.z) == (1.0, 2.0, 0.5)
     assert (cube.color.r, cube.color.g, cube.color.b) == STATE_COLORS["RECENT"][:3]
     assert (first.entities[1].cubes[0].color.r, first.entities[1].cubes[0].color.g) == STATE_COLORS["RETAINED"][:2]
-    assert e1.texts[0].text == "chair #1 RECENT 0.75" and e1.texts[0].billboard
+    assert e1.texts[0].text == "chair 1" and e1.texts[0].billboard
     # object 2 turns REMOVED, object 1 vanishes from the list, object 3 appears
     second = enc.update(200, [_obj(2, "REMOVED", "person"), _obj(3, "RECENT", "bag", hi=(0.0, 0.0, 0.0))])
     assert sorted(d.id for d in second.deletions) == ["object/1", "object/2"]

@@ -250,7 +250,7 @@ def test_bag_converts_exactly(tmp_path, flavour, color, depth, assert_valid_mcap
     for m, T_expected in zip(gt, expected["gt"]):
         np.testing.assert_allclose(decode_pose(m.message), T_expected, atol=1e-9)
     parent, child, T_tf = decode_frame_transforms(msgs[T.GT_TF][-1].message)[0]
-    assert (parent, child) == (T.WORLD_FRAME, T.GT_CAMERA_FRAME)
+    assert (parent, child) == (T.GT_WORLD_FRAME, T.GT_CAMERA_FRAME)
     np.testing.assert_allclose(T_tf, expected["gt"][-1], atol=1e-9)
 
     imu = [decode_imu(m.message) for m in msgs[T.IMU]]

@@ -144,10 +144,10 @@ def test_every_layout_converts_exactly(tmp_path, version, assert_valid_mcap):
     poses = msgs[T.GT_POSE]
     assert [m.log_time_ns for m in poses] == expected["stamps"]
     for m, T_expected in zip(poses, expected["poses"]):
-        assert m.message.frame_id == T.WORLD_FRAME
+        assert m.message.frame_id == T.GT_WORLD_FRAME
         np.testing.assert_allclose(decode_pose(m.message), T_expected, atol=1e-9)
     parent, child, T_tf = decode_frame_transforms(msgs[T.GT_TF][0].message)[0]
-    assert (parent, child) == (T.WORLD_FRAME, T.GT_CAMERA_FRAME)
+    assert (parent, child) == (T.GT_WORLD_FRAME, T.GT_CAMERA_FRAME)
     np.testing.assert_allclose(T_tf, expected["poses"][0], atol=1e-9)
 
     calib = decode_calibration(msgs[T.COLOR_CALIBRATION][0].message)

@@ -186,7 +186,7 @@ def test_mcap_passes_doctor_and_reads_back_through_frame_source(small_mcap, smal
     assert len(states) == len(seats) == SMALL.frames
     assert {s.seat_id for s in seats[0] if s.status == "free"} == {2, 4}
     tf = list(mcap.messages([TOP.GT_TF]))
-    assert tf[0].message.transforms[0].parent_frame_id == TOP.WORLD_FRAME
+    assert tf[0].message.transforms[0].parent_frame_id == TOP.GT_WORLD_FRAME
     assert tf[0].message.transforms[0].child_frame_id == TOP.GT_CAMERA_FRAME
 
 

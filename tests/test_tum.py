@@ -129,9 +129,9 @@ def test_groundtruth_round_trips(converted, fixtures_dir):
         got = decode_pose(pose.message)
         assert np.abs(got[:3, 3] - values[:3]).max() < 1e-9
         assert np.abs(got[:3, :3] - R).max() < 1e-9
-        assert pose.message.frame_id == T.WORLD_FRAME
+        assert pose.message.frame_id == T.GT_WORLD_FRAME
         [(parent, child, Ttf)] = decode_frame_transforms(tf.message)
-        assert (parent, child) == (T.WORLD_FRAME, T.GT_CAMERA_FRAME)
+        assert (parent, child) == (T.GT_WORLD_FRAME, T.GT_CAMERA_FRAME)
         np.testing.assert_allclose(Ttf, got, atol=1e-12)
 
 

@@ -256,8 +256,8 @@ def convert_rosbag(source: str | Path, output: str | Path, *, topics: TopicMap |
                             continue
                         t = stamp_of(tf.header) or t_bag
                         T_world_camera = transform_matrix(tf.transform) @ plan.gt_offset
-                        order.push(T.GT_POSE, pose_in_frame(t, T.WORLD_FRAME, T_world_camera), t, t_bag)
-                        order.push(T.GT_TF, frame_transforms(t, T.WORLD_FRAME, T.GT_CAMERA_FRAME, T_world_camera), t,
+                        order.push(T.GT_POSE, pose_in_frame(t, T.GT_WORLD_FRAME, T_world_camera), t, t_bag)
+                        order.push(T.GT_TF, frame_transforms(t, T.GT_WORLD_FRAME, T.GT_CAMERA_FRAME, T_world_camera), t,
                                    t_bag)
                     continue
                 t = stamp_of(msg.header)

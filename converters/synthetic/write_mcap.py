@@ -124,8 +124,8 @@ def _write_frame(writer: McapWriter, f: SynthFrame, png: bytes, config: SynthCon
     cam = TOP.CAMERA_FRAME
     writer.write(TOP.COLOR_CALIBRATION, calibration(t, cam, f.intrinsics), t)
     writer.write(TOP.DEPTH_CALIBRATION, calibration(t, cam, f.depth_intrinsics), t)
-    writer.write(TOP.GT_TF, frame_transforms(t, TOP.WORLD_FRAME, TOP.GT_CAMERA_FRAME, f.T_world_camera), t)
-    writer.write(TOP.GT_POSE, pose_in_frame(t, TOP.WORLD_FRAME, f.T_world_camera), t)
+    writer.write(TOP.GT_TF, frame_transforms(t, TOP.GT_WORLD_FRAME, TOP.GT_CAMERA_FRAME, f.T_world_camera), t)
+    writer.write(TOP.GT_POSE, pose_in_frame(t, TOP.GT_WORLD_FRAME, f.T_world_camera), t)
     if f.classes_changed:
         writer.write(TOP.INSTANCE_CLASSES, instance_classes_message(t, f.instance_classes), t)
     writer.write(TOP.DEPTH_IMAGE, depth_image_metres(t, cam, f.depth), t)

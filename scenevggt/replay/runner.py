@@ -27,11 +27,12 @@ from typing import Any, Callable
 
 from data_schemas import topics as T
 from data_schemas.frames import FrameSource
-from data_schemas.outputs import ObjectSceneEncoder, write_block_result
+from data_schemas.outputs import ObjectSceneEncoder, ViewerChannels, write_block_result
 from data_schemas.reader import McapFile
 from data_schemas.writer import McapWriter
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import InputError, OutputError
+from scenevggt.eval.alignment_export import groundtruth_fit
 from scenevggt.pipeline.interface import Pipeline
 
 from .config_args import built_in_factory
@@ -178,6 +179,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     writer = McapWriter(staging, metadata, metadata_name=T.REPLAY_METADATA, force=True,
                         compression=options.compression, channel_metadata=channel_metadata)
     scene = ObjectSceneEncoder()
+    viewer = ViewerChannels()
     copier = InputCopier(source.file, int(source.color_ns[0]), int(source.color_ns[-1])) if options.with_input else None
     before_frame = (lambda t: copier.write_until(writer, t)) if copier else None
     pacer = Pacer(options.rate)
@@ -200,7 +202,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
             extra["replay.lateness_median_ms"] = statistics.median(block_lateness) / 1e6
             extra["replay.lateness_max_ms"] = max(block_lateness) / 1e6
         messages += write_block_result(writer, result, scene, topics=set(options.outputs), before_frame=before_frame,
-                                       extra_diagnostics=extra)
+                                       extra_diagnostics=extra, viewer=viewer)
         blocks += 1
         block_started, block_lateness = now, []
 
@@ -218,6 +220,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
                         block_lateness.append(late)
                     if copier:
                         copier.take(frame)
+                    viewer.add_ground_truth(frame.timestamp_ns, frame.gt_T_world_camera)
                     result = pipeline.push(frame)
                     frames += 1
                     emit(result)
@@ -230,6 +233,9 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
             complete = False
         if copier:
             copier.write_until(writer, None)
+        fit = groundtruth_fit(viewer.matched_poses())
+        for topic, message, t in viewer.final_messages(set(options.outputs), *(fit or (None, ()))):
+            writer.write(topic, message, t)
         writer.metadata.update({"complete": str(complete).lower(), "frames_processed": str(frames),
                                 "blocks": str(blocks)})
         writer.close()
