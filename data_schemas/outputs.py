@@ -45,7 +45,7 @@ STATE_COLORS: dict[str, tuple[float, float, float, float]] = {
 }
 MIN_BOX_SIZE_M = 0.05  # a degenerate box (one point) is still visible
 LABEL_FONT_SIZE = 12.0
-LABEL_STEP_M = 0.12
+LABEL_STEP_M = 0.25
 LABEL_LEVELS = 3
 
 PER_FRAME_TOPICS = (T.TF_STATIC, T.TF, T.POSE_RAW, T.POSE_SMOOTHED, T.OUT_INSTANCE_IMAGE)

@@ -67,45 +67,72 @@ def viewer_url(app: str, files: list[str], layout: str, time_ns: int) -> str:
 
 @dataclass
 class ViewerRun:
+    """What one browser session saw: problems as they happened, and the artefacts it left."""
+
     page_errors: list[str] = field(default_factory=list)
     failed_requests: list[str] = field(default_factory=list)
     console_errors: list[str] = field(default_factory=list)
-    alerts_text: str = ""
-    panels: dict[str, str] = field(default_factory=dict)  # panel title -> its text
     screenshots: list[Path] = field(default_factory=list)
-    panel_shots: dict[str, Path] = field(default_factory=dict)
+
+    def watch(self, page) -> None:
+        page.on("pageerror", lambda e: self.page_errors.append(str(e)))
+        # the remote-file reader cancels its own first full GET once it has the header (net::ERR_ABORTED):
+        # that is the app's choice, not a failed request
+        page.on("requestfailed", lambda r: None if "ERR_ABORTED" in str(r.failure)
+                else self.failed_requests.append(f"{r.url} ({r.failure})"))
+        page.on("response", lambda r: r.status >= 400 and self.failed_requests.append(f"{r.url} (HTTP {r.status})"))
+        page.on("console", lambda m: m.type == "error" and self.console_errors.append(m.text))
 
 
-def open_in_viewer(page, url: str, out_prefix: Path, settle_s: float) -> ViewerRun:
-    """Load `url`, wait `settle_s`, screenshot the window and every panel, read the Alerts tab."""
-    run = ViewerRun()
-    page.on("pageerror", lambda e: run.page_errors.append(str(e)))
-    page.on("requestfailed", lambda r: run.failed_requests.append(f"{r.url} ({r.failure})"))
-    page.on("response", lambda r: r.status >= 400 and run.failed_requests.append(f"{r.url} (HTTP {r.status})"))
-    page.on("console", lambda m: m.type == "error" and run.console_errors.append(m.text))
+def open_url(page, url: str, settle_s: float) -> None:
     page.goto(url, wait_until="domcontentloaded", timeout=120_000)
-    page.wait_for_selector(".mosaic-tile", timeout=120_000)
+    page.wait_for_selector(".mosaic-window", timeout=120_000)
     page.wait_for_timeout(settle_s * 1000)
-    shot = out_prefix.with_name(out_prefix.name + "_layout.png")
-    page.screenshot(path=str(shot))
+
+
+def colourful_fraction(png: Path) -> float:
+    """Share of clearly coloured pixels: drawn data (points, lines, images, JSON values) vs an empty panel."""
+    import cv2
+
+    hsv = cv2.cvtColor(cv2.imread(str(png)), cv2.COLOR_BGR2HSV)
+    return float(((hsv[..., 1] > 80) & (hsv[..., 2] > 60)).mean())
+
+
+def capture_panels(page, run: ViewerRun, prefix: Path) -> dict[str, tuple[str, Path]]:
+    """Screenshot the window and every panel; {panel title: (its text, its screenshot)}."""
+    shot = prefix.with_name(prefix.name + "_layout.png")
+    page.screenshot(path=str(shot), timeout=120_000)
     run.screenshots.append(shot)
-    for k, tile in enumerate(page.query_selector_all(".mosaic-tile:has(.mosaic-window)")):
+    panels = {}
+    for k, tile in enumerate(page.query_selector_all(".mosaic-window")):
         text = tile.inner_text()
-        name = text.split("\n", 1)[0].strip() or f"panel{k}"
-        path = out_prefix.with_name(f"{out_prefix.name}_panel{k}.png")
-        tile.screenshot(path=str(path))
-        run.panels[name] = text
-        run.panel_shots[name] = path
-    alerts = page.get_by_role("tab", name=re.compile(r"^Alerts"))
-    if alerts.count():
-        alerts.first.click()
-        page.wait_for_timeout(1000)
-        for summary in page.query_selector_all('[role="tabpanel"]:not([hidden]) [aria-expanded="false"]'):
-            summary.click()
-        page.wait_for_timeout(500)
-        panel = page.query_selector('[role="tabpanel"]:not([hidden])')
-        run.alerts_text = panel.inner_text() if panel else ""
-        shot = out_prefix.with_name(out_prefix.name + "_alerts.png")
-        page.screenshot(path=str(shot))
-        run.screenshots.append(shot)
-    return run
+        path = prefix.with_name(f"{prefix.name}_panel{k}.png")
+        tile.screenshot(path=str(path), timeout=120_000)
+        run.screenshots.append(path)
+        panels[text.split("\n", 1)[0].strip() or f"panel {k}"] = (text, path)
+    return panels
+
+
+def read_alerts(page, run: ViewerRun, prefix: Path) -> str:
+    """The Alerts tab's text, every entry expanded ("No alerts found" when there are none)."""
+    tab = page.get_by_role("tab", name=re.compile(r"^Alerts"))
+    if not tab.count():
+        return ""
+    tab.first.click()
+    page.wait_for_timeout(800)
+    for summary in page.query_selector_all('[role="tabpanel"]:not([hidden]) [aria-expanded="false"]'):
+        summary.click()
+    page.wait_for_timeout(300)
+    shot = prefix.with_name(prefix.name + "_alerts.png")
+    page.screenshot(path=str(shot), timeout=120_000)
+    run.screenshots.append(shot)
+    if page.get_by_text("No alerts found").count():
+        return "No alerts found"
+    return "\n".join(p.inner_text() for p in page.query_selector_all('[role="tabpanel"]'))
+
+
+def seek_to_fraction(page, fraction: float, settle_s: float) -> None:
+    """Click the playback bar's time slider at `fraction` of its length (a seek, as a user does it)."""
+    box = page.locator('[data-testid="playback-slider"]').bounding_box()
+    page.mouse.click(box["x"] + fraction * box["width"], box["y"] + box["height"] / 2)
+    page.wait_for_timeout(settle_s * 1000)

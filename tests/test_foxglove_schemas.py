@@ -22,7 +22,7 @@ from data_schemas.schema_subset import foxglove_schema_problems
 from data_schemas.transforms import quat_to_matrix
 from data_schemas.viewer_frames import T_OPTICAL_BODY, MapAccumulator, TrajectoryEncoder, map_from_world
 from scenevggt.eval.alignment_export import groundtruth_fit
-from tests.replay_testkit import PLANTED_OFFSET, make_input, replay_to
+from replay_testkit import PLANTED_OFFSET, make_input, replay_to
 
 # The schemas as written before this change (type arrays): what files already on disk carry.
 _VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
