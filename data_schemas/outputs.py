@@ -45,8 +45,9 @@ STATE_COLORS: dict[str, tuple[float, float, float, float]] = {
 }
 MIN_BOX_SIZE_M = 0.05  # a degenerate box (one point) is still visible
 LABEL_FONT_SIZE = 12.0
-LABEL_STEP_M = 0.25
-LABEL_LEVELS = 3
+LABEL_LIFT_M = 0.1
+LABEL_LIFT_SMALL_M = 0.6
+SMALL_OBJECT_M = 0.5
 
 PER_FRAME_TOPICS = (T.TF_STATIC, T.TF, T.POSE_RAW, T.POSE_SMOOTHED, T.OUT_INSTANCE_IMAGE)
 PER_BLOCK_TOPICS = (T.MAP_POINTS, T.OBJECTS_SCENE, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS, T.DIAGNOSTICS,
@@ -80,9 +81,9 @@ def _object_entity(timestamp_ns: int, obj: ObjectState) -> SceneEntity:
     cube.color.r, cube.color.g, cube.color.b, cube.color.a = r, g, b, a
     entity.cubes.append(cube)
     text = TextPrimitive(billboard=True, font_size=LABEL_FONT_SIZE, scale_invariant=True, text=object_label(obj))
-    # label above the box (world y points down: the box's min y is its top), raised by one of
-    # LABEL_LEVELS steps by id so that the labels of neighbours (a laptop on a table) do not overlap
-    lift = LABEL_STEP_M * (1 + int(obj.object_id) % LABEL_LEVELS)
+    # label above the box (world y points down: the box's min y is its top); a small object (a bag on a
+    # chair, a laptop on a table) lifts its label higher, clear of the label of what it stands on
+    lift = LABEL_LIFT_SMALL_M if (hi[1] - lo[1]) < SMALL_OBJECT_M else LABEL_LIFT_M
     text.pose.position.x, text.pose.position.y, text.pose.position.z = (float(centre[0]), float(lo[1]) - lift,
                                                                         float(centre[2]))
     text.pose.orientation.w = 1.0

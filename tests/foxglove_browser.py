@@ -55,8 +55,10 @@ def serve(serve_py: Path, folder: Path):
 
 
 def rfc3339(t_ns: int) -> str:
-    whole = datetime.fromtimestamp(t_ns // 1_000_000_000, tz=timezone.utc)
-    return whole.strftime("%Y-%m-%dT%H:%M:%S") + f".{(t_ns % 1_000_000_000) // 1_000_000:03d}Z"
+    """RFC 3339 with milliseconds, rounded up: a seek to a message's time must not land just before it."""
+    t_ms = -(-t_ns // 1_000_000)
+    whole = datetime.fromtimestamp(t_ms // 1000, tz=timezone.utc)
+    return whole.strftime("%Y-%m-%dT%H:%M:%S") + f".{t_ms % 1000:03d}Z"
 
 
 def viewer_url(app: str, files: list[str], layout: str, time_ns: int) -> str:

@@ -63,11 +63,11 @@ def test_foxglove_layout_names_only_contract_topics():
     layout = json.loads((Path(__file__).resolve().parents[1] / "foxglove_layout.json").read_text())
     panels = layout["configById"]
     three_d = panels["3D!scenevggt"]
-    assert three_d["followTf"] == T.CAMERA_FRAME and three_d["layers"]["grid"]["frameId"] == T.WORLD_FRAME
+    assert three_d["followTf"] == T.CAMERA_BODY_FRAME and three_d["layers"]["grid"]["frameId"] == T.MAP_FRAME
     assert set(three_d["topics"]) <= set(T.TOPICS)
     assert panels["Image!scenevggt"]["imageMode"]["imageTopic"] == T.COLOR_IMAGE
     assert all(p["value"].startswith(T.POSE_RAW + ".") for p in panels["Plot!scenevggt"]["paths"])
-    assert panels["RawMessages!scenevggt"]["topicPath"] == T.OBJECT_STATES
+    assert panels["RawMessages!scenevggt"]["topicPath"] == T.OBJECT_STATES + ".objects"
 
     def leaves(node):
         return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
