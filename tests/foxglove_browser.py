@@ -100,18 +100,41 @@ def colourful_fraction(png: Path) -> float:
     return float(((hsv[..., 1] > 80) & (hsv[..., 2] > 60)).mean())
 
 
-def capture_panels(page, run: ViewerRun, prefix: Path) -> dict[str, tuple[str, Path]]:
-    """Screenshot the window and every panel; {panel title: (its text, its screenshot)}."""
+def midtone_fraction(png: Path) -> float:
+    """Share of mid-tone pixels below the panel's toolbar: the map's points (floor, walls, furniture) on the
+    3D panel's light background. Measured on the demo: boxes, labels and grid alone 5 %, with the map 12-20 %."""
+    import cv2
+
+    value = cv2.cvtColor(cv2.imread(str(png))[40:], cv2.COLOR_BGR2HSV)[..., 2]
+    return float(((value > 40) & (value < 200)).mean())
+
+
+EMPTY_STATES = ("Waiting for", "do not exist", "No messages", "not found", "Select a topic", "Unsupported")
+FILLED_FRACTION = 0.008  # measured: empty plots / images 0.05-0.2 %, drawn ones 1.2 % and more
+
+
+def panel_looks_filled(text: str, shot: Path) -> bool:
+    return not any(s in text for s in EMPTY_STATES) and colourful_fraction(shot) > FILLED_FRACTION
+
+
+def capture_panels(page, run: ViewerRun, prefix: Path, wait_filled_s: float = 0.0) -> dict[str, tuple[str, Path]]:
+    """Screenshot every panel, again each second until all look filled or `wait_filled_s` passed (rendering
+    under SwiftShader lags the data), then the whole window; {panel title: (its text, its screenshot)}."""
+    deadline = time.monotonic() + wait_filled_s
+    while True:
+        panels = {}
+        for k, tile in enumerate(page.query_selector_all(".mosaic-window")):
+            text = tile.inner_text()
+            path = prefix.with_name(f"{prefix.name}_panel{k}.png")
+            tile.screenshot(path=str(path), timeout=120_000)
+            panels[text.split("\n", 1)[0].strip() or f"panel {k}"] = (text, path)
+        if time.monotonic() > deadline or all(panel_looks_filled(t, p) for t, p in panels.values()):
+            break
+        page.wait_for_timeout(1000)
+    run.screenshots.extend(p for _, p in panels.values())
     shot = prefix.with_name(prefix.name + "_layout.png")
     page.screenshot(path=str(shot), timeout=120_000)
     run.screenshots.append(shot)
-    panels = {}
-    for k, tile in enumerate(page.query_selector_all(".mosaic-window")):
-        text = tile.inner_text()
-        path = prefix.with_name(f"{prefix.name}_panel{k}.png")
-        tile.screenshot(path=str(path), timeout=120_000)
-        run.screenshots.append(path)
-        panels[text.split("\n", 1)[0].strip() or f"panel {k}"] = (text, path)
     return panels
 
 

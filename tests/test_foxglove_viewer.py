@@ -134,8 +134,8 @@ def test_demo_opens_in_a_real_viewer(demo):
         from playwright.sync_api import sync_playwright
     except ImportError:
         _skip_or_fail("playwright is not installed (pip install -e '.[dev]')")
-    from foxglove_browser import (CHROMIUM, CHROMIUM_ARGS, VIEWPORT, ViewerRun, capture_panels, colourful_fraction,
-                                   open_url, read_alerts, seek_to_fraction, serve, viewer_url)
+    from foxglove_browser import (CHROMIUM, CHROMIUM_ARGS, VIEWPORT, ViewerRun, capture_panels, midtone_fraction,
+                                   open_url, panel_looks_filled, read_alerts, seek_to_fraction, serve, viewer_url)
 
     started = time.monotonic()
     stats = McapFile(demo / "demo.mcap").summary.statistics
@@ -151,10 +151,10 @@ def test_demo_opens_in_a_real_viewer(demo):
             try:
                 page = browser.new_page(viewport=VIEWPORT)
                 run.watch(page)
-                open_url(page, url, settle_s=6)
-                at_end = capture_panels(page, run, artifacts / "end")
+                open_url(page, url, settle_s=3)
+                at_end = capture_panels(page, run, artifacts / "end", wait_filled_s=40)
                 alerts = read_alerts(page, run, artifacts / "end")
-                seek_to_fraction(page, 0.5, settle_s=4)
+                seek_to_fraction(page, 0.5, settle_s=3)
                 after_seek = capture_panels(page, run, artifacts / "seek")
             finally:
                 browser.close()
@@ -164,12 +164,10 @@ def test_demo_opens_in_a_real_viewer(demo):
     assert "No alerts found" in alerts, f"viewer alerts:\n{alerts}"
     layout = json.loads(LAYOUT.read_text())
     titles = {c["foxglovePanelTitle"] for c in layout["configById"].values()}
-    empty_states = ("Waiting for", "do not exist", "No messages", "not found", "Select a topic", "Unsupported")
     shown = 0
     for name, (text, shot) in at_end.items():
-        assert not any(s in text for s in empty_states), f"panel {name!r} at the end shows: {text[:200]}"
-        assert colourful_fraction(shot) > 0.008, f"panel {name!r} looks empty at the end: {shot}"
+        assert panel_looks_filled(text, shot), f"panel {name!r} looks empty at the end: {shot}\n{text[:200]}"
         shown += name in titles
     assert len(at_end) == len(layout["configById"]) and shown >= len(titles) - 3  # RawMessages show the path
     [(_, map_shot)] = [v for k, v in after_seek.items() if k.startswith("3D")]
-    assert colourful_fraction(map_shot) > 0.02, f"little map after a seek: {map_shot}"
+    assert midtone_fraction(map_shot) > 0.09, f"little map after a seek: {map_shot}"
