@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 
 from data_schemas import topics as T
-from data_schemas.outputs import ObjectSceneEncoder, write_block_result
+from data_schemas.outputs import ObjectSceneEncoder, ViewerChannels, write_block_result
 from data_schemas.writer import McapWriter
 
 
@@ -18,13 +18,16 @@ class BlockResultFile:
         self.writer = McapWriter(path, metadata, metadata_name=T.REPLAY_METADATA, force=force,
                                  compression=compression)
         self.scene = ObjectSceneEncoder()
+        self.viewer = ViewerChannels()  # frame tree, trajectories, accumulated map (no ground truth live)
         self.results = 0
 
     def write(self, result) -> None:
-        write_block_result(self.writer, result, self.scene)
+        write_block_result(self.writer, result, self.scene, viewer=self.viewer)
         self.results += 1
 
     def close(self) -> None:
+        for topic, message, t in self.viewer.final_messages(None):
+            self.writer.write(topic, message, t)
         self.writer.close()
 
     def abort(self) -> None:
@@ -34,4 +37,7 @@ class BlockResultFile:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        self.writer.__exit__(exc_type, exc, tb)  # close on a clean exit, abort on an exception
+        if exc_type is None:
+            self.close()  # with the final viewer messages
+        else:
+            self.writer.__exit__(exc_type, exc, tb)  # abort on an exception
