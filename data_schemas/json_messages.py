@@ -69,7 +69,8 @@ JSON_SCHEMAS: dict[str, dict[str, Any]] = {
         "title": "scenevggt.InstanceClasses", "description": "instance id -> COCO class name",
         "type": "object",
         "properties": {"timestamp_ns": {"type": "integer"},
-                       "classes": {"type": "object", "additionalProperties": {"type": "string"}}},
+                       "classes": {"type": "object", "additionalProperties": {"type": "string"}},
+                       "scores": {"type": "object", "additionalProperties": {"type": "number"}}},
         "required": ["timestamp_ns", "classes"],
     },
     "scenevggt.Imu": {
@@ -157,8 +158,12 @@ def decode_seat_answers(msg: dict) -> list[SeatAnswer]:
             for s in msg.get("seats", [])]
 
 
-def instance_classes_message(timestamp_ns: int, classes: dict[int, str]) -> dict:
-    return {"timestamp_ns": int(timestamp_ns), "classes": {str(k): v for k, v in sorted(classes.items())}}
+def instance_classes_message(timestamp_ns: int, classes: dict[int, str], scores: dict[int, float] | None = None) -> dict:
+    """`scores` (a segmenter's confidence per id, 0..1) is optional; readers that do not know it ignore it."""
+    msg = {"timestamp_ns": int(timestamp_ns), "classes": {str(k): v for k, v in sorted(classes.items())}}
+    if scores is not None:
+        msg["scores"] = {str(k): float(v) for k, v in sorted(scores.items())}
+    return msg
 
 
 def decode_instance_classes(msg: dict) -> dict[int, str]:

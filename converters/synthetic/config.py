@@ -12,6 +12,9 @@ DEFAULT_FRAMES = 300  # 10 s: the whole story (look at the chairs, turn away, ch
 PHONE_DEPTH_SIZE = (256, 192)  # ARKit LiDAR depth-map size
 EPOCH_NS = 1_700_000_000_000_000_000  # first frame's time: fixed so runs are byte-identical
 PHONE_DEPTH_NOISE = 0.01  # relative depth noise (sigma = S * z) used by --phone-depth unless given
+SENSORS = ("kinect", "ideal")  # kinect: the hand-held Kinect-like sensor model (sensor_model.py); ideal: perfect
+MASKS = ("noisy", "exact")  # noisy: a real instance segmenter's faults (mask_noise.py); exact: ground truth
+REALISTIC = {"sensor": "kinect", "masks": "noisy"}  # what `scenevggt synth`, the demo and CI use by default
 
 
 class SynthConfigError(ScenevggtError):
@@ -20,7 +23,12 @@ class SynthConfigError(ScenevggtError):
 
 @dataclass(frozen=True)
 class SynthConfig:
-    """Options of `scenevggt synth`. `depth_noise=None` means: 0 for a clean depth, PHONE_DEPTH_NOISE for phone depth."""
+    """Options of `scenevggt synth`. `depth_noise=None` means: 0 for a clean depth, PHONE_DEPTH_NOISE for phone depth.
+
+    The dataclass defaults are the ideal scene (sensor="ideal", masks="exact"), so a test of one stage does
+    not inherit another stage's faults; the `synth` command, the demo and the regression suite default to
+    REALISTIC (sensor="kinect", masks="noisy").
+    """
 
     seed: int = 0
     frames: int = DEFAULT_FRAMES
@@ -32,6 +40,9 @@ class SynthConfig:
     depth_noise: float | None = None
     image_noise: float = 0.0  # Gaussian sigma in 8-bit grey levels
     fps: int = FPS
+    sensor: str = "ideal"  # one of SENSORS
+    masks: str = "exact"  # one of MASKS
+    drop_unpaired: bool = False  # do not write colour frames that have no depth (as `convert tum --drop-unpaired`)
 
     def __post_init__(self) -> None:
         if int(self.frames) < 1:
@@ -48,6 +59,14 @@ class SynthConfig:
             raise SynthConfigError(f"--seed must be non-negative (got {self.seed})")
         if not 1 <= self.fps <= 1000:
             raise SynthConfigError(f"fps must be between 1 and 1000 (got {self.fps})")
+        if self.sensor not in SENSORS:
+            raise SynthConfigError(f"--sensor must be one of {', '.join(SENSORS)} (got {self.sensor!r})")
+        if self.masks not in MASKS:
+            raise SynthConfigError(f"--masks must be one of {', '.join(MASKS)} (got {self.masks!r})")
+
+    @property
+    def realistic_sensor(self) -> bool:
+        return self.sensor == "kinect"
 
     @property
     def effective_depth_noise(self) -> float:

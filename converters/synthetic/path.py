@@ -5,6 +5,15 @@ built into OpenCV camera axes (x right, y down, z forward). The story motion is 
 ease-in/out); with the default 300 frames the turn peaks at about 51 deg/s, and tremor adds a few
 deg/s, so RGB-D odometry at 30 Hz keeps tracking. Tremor and gait run in seconds, not in u, so a
 longer recording does not shake slower.
+
+With `hand_held=True` (the kinect sensor model) two things a real hand-held recording has are added:
+- jitter: physiological hand tremor, JITTER_HZ (8-12 Hz) sinusoids of JITTER_ROT_DEG rotation and
+  JITTER_TRANS_M translation per axis (seeded), on top of the slow tremor;
+- a fast glance: while the camera looks at the table it swings GLANCE_DEG further left and back within
+  GLANCE_S seconds (raised cosine), peaking at pi * GLANCE_DEG / GLANCE_S = 183 deg/s, centred at
+  u = GLANCE_U (between the two scripted changes, with the chairs out of view either way).
+Poses are defined at any real frame index (`T_world_camera(12.4)`), which the sensor model uses for
+depth captured between frames, rolling-shutter rows and the exposure.
 """
 
 from __future__ import annotations
@@ -23,6 +32,12 @@ TREMOR_ROT_DEG = 0.25
 TREMOR_TRANS_M = 0.004
 STEP_HZ = 1.8
 BOB_M = 0.012
+JITTER_HZ = (8.0, 12.0)
+JITTER_ROT_DEG = 0.12
+JITTER_TRANS_M = 0.0008
+GLANCE_DEG = 35.0
+GLANCE_S = 0.6
+GLANCE_U = 0.515
 
 
 def _ease(u: float, start: float, end: float) -> float:
@@ -53,8 +68,8 @@ def rotation_from_angles(yaw: float, pitch: float, roll: float) -> np.ndarray:
 class CameraPath:
     """`T_world_camera(index)` for a recording of `frames` frames at `fps`, tremor seeded by `seed`."""
 
-    def __init__(self, frames: int, fps: int, seed: int) -> None:
-        self.frames, self.fps = frames, fps
+    def __init__(self, frames: int, fps: int, seed: int, hand_held: bool = False) -> None:
+        self.frames, self.fps, self.hand_held = frames, fps, hand_held
         rng = np.random.default_rng([seed, 7])
         # 6 channels (yaw, pitch, roll, x, y, z) x 3 sinusoids: frequency (Hz), phase, weight
         self.freq = rng.uniform(0.3, 1.6, (6, 3))
@@ -62,11 +77,25 @@ class CameraPath:
         self.weight = rng.uniform(0.5, 1.0, (6, 3))
         self.weight /= self.weight.sum(axis=1, keepdims=True)
         self.gait_phase = float(rng.uniform(0, 2 * math.pi))
+        jitter = np.random.default_rng([seed, 8])  # its own stream: the slow tremor stays as without it
+        self.jitter_freq = jitter.uniform(*JITTER_HZ, (6, 3))
+        self.jitter_phase = jitter.uniform(0, 2 * math.pi, (6, 3))
+        self.glance_start_s = GLANCE_U * frames / fps - GLANCE_S / 2
 
+    def _jitter(self, t: float) -> np.ndarray:
+        return np.sin(2 * math.pi * self.jitter_freq * t + self.jitter_phase).sum(axis=1) / 3
+
+    def glance(self, t: float) -> float:
+        """Extra yaw (radians) of the fast glance at time t seconds (0 outside it)."""
+        x = (t - self.glance_start_s) / GLANCE_S
+        if not self.hand_held or not 0 < x < 1:
+            return 0.0
+        return math.radians(GLANCE_DEG) * (0.5 - 0.5 * math.cos(2 * math.pi * x))
     def _tremor(self, t: float) -> np.ndarray:
         return (self.weight * np.sin(2 * math.pi * self.freq * t + self.phase)).sum(axis=1)
 
-    def T_world_camera(self, index: int) -> np.ndarray:
+    def T_world_camera(self, index: float) -> np.ndarray:
+        """Camera-to-world at a (possibly fractional) frame index."""
         u = index / self.frames
         t = index / self.fps
         w = turned(u)
@@ -75,6 +104,12 @@ class CameraPath:
         yaw = math.radians(TURN_DEG) * w + rot * tremor[0]
         pitch = math.radians(PITCH_CHAIRS_DEG + (PITCH_TABLE_DEG - PITCH_CHAIRS_DEG) * w) + rot * tremor[1]
         roll = rot * tremor[2]
+        shake = np.zeros(3)
+        if self.hand_held:
+            jitter = self._jitter(t)
+            j = math.radians(JITTER_ROT_DEG)
+            yaw, pitch, roll = yaw + j * jitter[0] + self.glance(t), pitch + j * jitter[1], roll + j * jitter[2]
+            shake = JITTER_TRANS_M * jitter[3:]
         gait = 2 * math.pi * STEP_HZ * t + self.gait_phase
         position = np.array([
             -1.2 + 0.5 * u + TREMOR_TRANS_M * tremor[3],
@@ -83,5 +118,13 @@ class CameraPath:
         ])
         T = np.eye(4)
         T[:3, :3] = rotation_from_angles(yaw, pitch, roll)
-        T[:3, 3] = position
+        T[:3, 3] = position + shake
         return T
+
+    def angular_velocity(self, index: float) -> np.ndarray:
+        """Camera-frame angular velocity (rad/s) at a frame index, by a central difference of 1 ms."""
+        h = 0.001 * self.fps
+        Ra, Rb = self.T_world_camera(index - h)[:3, :3], self.T_world_camera(index + h)[:3, :3]
+        dR = Ra.T @ Rb
+        w = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]]) / 2
+        return w / 0.002

@@ -8,6 +8,11 @@ keeps its pattern), by triplanar mapping on the hit triangle's dominant normal a
 Lambert's law under a fixed directional light plus ambient. Everything per triangle (normal, axis,
 shade, material, instance) is tabulated once per arrangement, so a frame costs one cast and a few
 gathers.
+
+Rolling shutter (`render_rows`): each image row may have its own camera pose (the pose at the instant
+that row was exposed); rays are still cast in one batch, and texturing uses each ray's own origin.
+`depth_with_reflectance` also returns each pixel's surface reflectance (the material's mean texture
+luminance in [0, 1] times its Lambert shade), which the Kinect model uses for dark-surface dropouts.
 """
 
 from __future__ import annotations
@@ -57,6 +62,13 @@ class _CastScene:
     material: np.ndarray  # int64
     atlas_row: np.ndarray  # float32: first texel row of the material's tile in the atlas (+1 border)
     scale: np.ndarray  # float32 texels per metre
+    reflectance: np.ndarray  # float32: material mean luminance (0..1) times shade, per table row
+
+
+def material_albedo(atlas: TextureAtlas) -> np.ndarray:
+    """Mean luminance (0..1, Rec. 601 weights) of each material's tile."""
+    tiles = atlas.image.reshape(len(atlas.texel_m), TILE + 2, TILE + 2, 3).astype(np.float32)
+    return (tiles @ np.array([0.299, 0.587, 0.114], dtype=np.float32)).mean(axis=(1, 2)) / 255
 
 
 def build_cast_scene(world: World, placements: dict[int, tuple[float, float, float]],
@@ -86,13 +98,13 @@ def build_cast_scene(world: World, placements: dict[int, tuple[float, float, flo
     instance.append(np.zeros(7))
     ui, vi = _AXIS_U[axis], _AXIS_V[axis]
     rows = np.arange(len(axis))
+    shade = (AMBIENT + DIFFUSE * np.clip(n @ LIGHT_DIR, 0.0, None)).astype(np.float32)
     return _CastScene(
         scene, np.array(first + [count], dtype=np.int64), room_first, np.array(world.room.lo, dtype=np.float32),
         np.array(world.room.hi, dtype=np.float32), np.concatenate(instance).astype(np.uint16),
-        (AMBIENT + DIFFUSE * np.clip(n @ LIGHT_DIR, 0.0, None)).astype(np.float32),
-        ui, vi, o[rows, ui].astype(np.float32), o[rows, vi].astype(np.float32),
+        shade, ui, vi, o[rows, ui].astype(np.float32), o[rows, vi].astype(np.float32),
         _AXIS_SHIFT[axis].astype(np.float32), mat, (mat * (TILE + 2) + 1).astype(np.float32),
-        (1.0 / atlas.texel_m[mat]).astype(np.float32))
+        (1.0 / atlas.texel_m[mat]).astype(np.float32), (material_albedo(atlas)[mat] * shade).astype(np.float32))
 
 
 def _room_hits(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -153,6 +165,64 @@ class Renderer:
             missed = ~(t > 0) | ~np.isfinite(t)
             tri[missed] = len(cam.instance) - 1
         return cam, world_dirs, t, tri, missed
+
+    def _cast_rows(self, key, placements, R_rows: np.ndarray, o_rows: np.ndarray, intr: CameraIntrinsics):
+        """As `_cast`, with a rotation (H, 3, 3) and an origin (H, 3) per image row (rolling shutter)."""
+        h, w = intr.height, intr.width
+        if intr not in self._rays:
+            self._cast(key, placements, np.eye(4), intr)  # builds the ray grid for this size
+        x, y = (a.reshape(h, w) for a in self._rays[intr][:2])
+        cam = self._scene(key, placements)
+        R = R_rows.astype(np.float32)
+        world_dirs = np.stack([x * R[:, j, 0, None] + y * R[:, j, 1, None] + R[:, j, 2, None] for j in range(3)])
+        world_dirs = world_dirs.reshape(3, -1)
+        origins = np.repeat(o_rows.astype(np.float32), w, axis=0)  # (H*W, 3)
+        rays = np.ascontiguousarray(np.concatenate([origins, world_dirs.T], axis=1))
+        hit = cam.scene.cast_rays(o3d.core.Tensor.from_numpy(rays), nthreads=self.threads)
+        t = hit["t_hit"].numpy()
+        gid = hit["geometry_ids"].numpy()
+        missed = ~np.isfinite(t)
+        tri = cam.first_triangle[np.minimum(gid, len(cam.first_triangle) - 1)] + hit["primitive_ids"].numpy()
+        if missed.any():
+            t_room, face = _room_hits(origins.T, world_dirs, cam.room_lo, cam.room_hi)
+            t = np.where(missed, t_room, t)
+            tri = np.where(missed, cam.room_first + face, tri)
+            missed = ~(t > 0) | ~np.isfinite(t)
+            tri[missed] = len(cam.instance) - 1
+        return cam, world_dirs, origins, t, tri, missed
+
+    def render_rows(self, key, placements, R_rows: np.ndarray, o_rows: np.ndarray,
+                    intr: CameraIntrinsics) -> RenderResult:
+        """Colour, z-depth (in each row's own camera) and instance ids with a pose per row."""
+        cam, (dx, dy, dz), origins, t, tri, missed = self._cast_rows(key, placements, R_rows, o_rows, intr)
+        t = np.where(missed, np.float32(0), t)
+        shape = (intr.height, intr.width)
+        u_is_y, v_is_y = cam.u_index[tri] == 1, cam.v_index[tri] == 1  # u is x or y, v is y or z (_AXIS_U/_V)
+        pu = np.where(u_is_y, dy, dx)
+        pu *= t
+        pu += np.where(u_is_y, origins[:, 1], origins[:, 0])
+        pv = np.where(v_is_y, dy, dz)
+        pv *= t
+        pv += np.where(v_is_y, origins[:, 1], origins[:, 2])
+        scale = cam.scale[tri]
+        u = (pu - cam.u_origin[tri]) * scale + cam.u_shift[tri]
+        v = (pv - cam.v_origin[tri]) * scale
+        colour = self.atlas.lookup_rows(cam.atlas_row[tri].reshape(shape), u.reshape(shape).astype(np.float32),
+                                        v.reshape(shape).astype(np.float32))
+        rgb = np.clip(colour * cam.shade[tri].reshape(shape + (1,)) + 0.5, 0, 255).astype(np.uint8)
+        rgb[missed.reshape(shape)] = 0
+        depth = t.reshape(shape).astype(np.float32, copy=True)
+        depth[missed.reshape(shape)] = np.nan
+        return RenderResult(rgb, depth, cam.instance[tri].reshape(shape))
+
+    def depth_with_reflectance(self, key, placements, T_world_camera: np.ndarray,
+                               intr: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
+        """z-depth (NaN = no hit) and the hit surface's reflectance (0..1), both HxW float32."""
+        cam, _, t, tri, missed = self._cast(key, placements, T_world_camera, intr)
+        shape = (intr.height, intr.width)
+        depth = t.astype(np.float32).reshape(shape)
+        depth[missed.reshape(shape)] = np.nan
+        return depth, cam.reflectance[tri].reshape(shape)
 
     def depth(self, key, placements, T_world_camera: np.ndarray, intr: CameraIntrinsics) -> np.ndarray:
         _, _, t, _, missed = self._cast(key, placements, T_world_camera, intr)

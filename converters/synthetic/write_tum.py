@@ -67,17 +67,24 @@ def generate_synthetic_tum(path: str | os.PathLike, config: SynthConfig = SynthC
         depth_lines = ["# depth maps", f"# file: '{BAG_NAME}'", "# timestamp filename"]
         gt_lines = ["# ground truth trajectory", f"# file: '{BAG_NAME}'", "# timestamp tx ty tz qx qy qz qw"]
         intr = dintr = None
+        frames = pairs = 0
         for frame in iter_synthetic_frames(config, threads=threads):
+            bar.update(1)
+            if frame.depth is None and config.drop_unpaired:
+                continue
             stamp = tum_stamp(frame.timestamp_ns)
             cv2.imwrite(str(work / "rgb" / f"{stamp}.png"), cv2.cvtColor(frame.rgb, cv2.COLOR_RGB2BGR), PNG_PARAMS)
-            cv2.imwrite(str(work / "depth" / f"{stamp}.png"), tum_depth_png(frame.depth), PNG_PARAMS)
             rgb_lines.append(f"{stamp} rgb/{stamp}.png")
-            depth_lines.append(f"{stamp} depth/{stamp}.png")
+            frames += 1
+            if frame.depth is not None:  # depth at its own capture time, as TUM's depth.txt
+                dstamp = tum_stamp(frame.depth_timestamp_ns)
+                cv2.imwrite(str(work / "depth" / f"{dstamp}.png"), tum_depth_png(frame.depth), PNG_PARAMS)
+                depth_lines.append(f"{dstamp} depth/{dstamp}.png")
+                pairs += 1
             T = frame.T_world_camera
             q = matrix_to_quat(T[:3, :3])
             gt_lines.append(f"{stamp} " + " ".join(f"{v:.7f}" for v in (*T[:3, 3], *q)))
             intr, dintr = frame.intrinsics, frame.depth_intrinsics
-            bar.update(1)
         for name, lines in (("rgb.txt", rgb_lines), ("depth.txt", depth_lines), ("groundtruth.txt", gt_lines)):
             (work / name).write_text("\n".join(lines) + "\n")
         (work / "intrinsics.txt").write_text(
@@ -93,7 +100,7 @@ def generate_synthetic_tum(path: str | os.PathLike, config: SynthConfig = SynthC
         raise
     finally:
         bar.close()
-    report.frames = report.pairs = config.frames
+    report.frames, report.pairs = frames, pairs
     report.duration_s = (config.timestamp_ns(config.frames - 1) - config.timestamp_ns(0)) / 1e9
     report.notes.append(f"TUM layout; convert with: scenevggt convert tum {target} -o OUT.mcap")
     return report.finish()

@@ -23,6 +23,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="relative depth noise sigma (z * S); default 0, or 0.01 with --phone-depth")
     parser.add_argument("--image-noise", type=float, default=0.0, metavar="S",
                         help="Gaussian colour noise sigma in grey levels (default 0)")
+    parser.add_argument("--sensor", choices=["kinect", "ideal"], default="kinect",
+                        help="kinect (default): a hand-held Kinect-like sensor (depth noise ~z^2, disparity steps, "
+                             "holes, depth 2-16 ms after colour, 4%% colour frames without depth, rolling shutter, "
+                             "motion blur, auto-exposure, hand jitter and a 183 deg/s glance); ideal: perfect "
+                             "simultaneous colour and depth on the smooth path (the scene before the sensor model)")
+    parser.add_argument("--masks", choices=["noisy", "exact"], default="noisy",
+                        help="noisy (default): instance masks as a real segmenter gives them (misses, flicker, "
+                             "eroded/dilated edges, chair<->couch and backpack<->handbag confusion, false "
+                             "positives, scores); exact: the ground-truth masks")
+    parser.add_argument("--drop-unpaired", action="store_true",
+                        help="leave out colour frames that have no depth (as `convert tum --drop-unpaired`)")
     parser.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
                         help="MCAP chunk compression (default lz4)")
     parser.add_argument("--force", action="store_true", help="overwrite an existing output")
@@ -39,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
         raise SynthConfigError("no output given: scenevggt synth -o OUT.mcap (or --format tum OUTDIR)")
     config = SynthConfig(seed=args.seed, frames=DEFAULT_FRAMES if args.frames is None else args.frames,
                          width=args.width, height=args.height, phone_depth=args.phone_depth,
-                         depth_noise=args.depth_noise, image_noise=args.image_noise)
+                         depth_noise=args.depth_noise, image_noise=args.image_noise, sensor=args.sensor,
+                         masks=args.masks, drop_unpaired=args.drop_unpaired)
     if args.format == "tum":
         report = generate_synthetic_tum(output, config, force=args.force)
     else:
