@@ -23,6 +23,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--width", type=int, default=640, help="colour width (default 640)")
     parser.add_argument("--height", type=int, default=480, help="colour height (default 480)")
     parser.add_argument("--phone-depth", action="store_true", help="phone-LiDAR-like depth (256x192, noisy)")
+    parser.add_argument("--seed", type=int, default=0, help="the scene's seed (textures, motion, sensor noise)")
+    parser.add_argument("--sensor", choices=["kinect", "ideal"], default="ideal",
+                        help="the scene's sensor model (see `scenevggt synth --help`; default ideal)")
+    parser.add_argument("--masks", choices=["noisy", "exact"], default="exact",
+                        help="the scene's recorded instance masks (see `scenevggt synth --help`; default exact)")
     parser.add_argument("--backend", choices=["rgbd", "vggt"], default="rgbd",
                         help="geometry backend: rgbd (CPU, default) or vggt (the paper's; needs --weights, a GPU)")
     parser.add_argument("--weights", metavar="PATH", help="VGGT weights (.safetensors / .pt) for --backend vggt")
@@ -62,7 +67,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.backend == "vggt" and not args.weights:
         raise ConfigError("--backend vggt needs --weights PATH (the VGGT-1B checkpoint; the demo downloads nothing)")
-    synth = SynthConfig(frames=args.frames, width=args.width, height=args.height, phone_depth=args.phone_depth)
+    # The rgbd backend cannot yet track a colour frame without depth, so the demo leaves those frames out of
+    # the rendered input (as `convert tum --drop-unpaired`); drop this once the backend tracks them.
+    synth = SynthConfig(seed=args.seed, frames=args.frames, width=args.width, height=args.height,
+                        phone_depth=args.phone_depth, sensor=args.sensor, masks=args.masks,
+                        drop_unpaired=args.backend == "rgbd")
     config = PipelineConfig(geometry=GeometryConfig(backend=args.backend, weights=args.weights),
                             semantics=SemanticsConfig(segmenter=args.segmenter), threads=args.threads,
                             device=_device(args))
@@ -86,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
         summary = replay(scene, output, config, ReplayOptions(force=True, progress=not args.no_progress))
         t2 = time.perf_counter()
         report, _, _ = evaluate(output, scene)
-        print(f"synthetic scene: {args.frames} frames {args.width}x{args.height} in {t1 - t0:.1f} s"
+        print(f"synthetic scene: {args.frames} frames {args.width}x{args.height}, seed {args.seed}, sensor {args.sensor}, "
+              f"masks {args.masks} in {t1 - t0:.1f} s"
               + (f" -> {scene}" if temp is None else ""))
         print(f"pipeline ({args.backend} backend, {args.segmenter} segmenter): {summary.frames_processed} frames, "
               f"{summary.blocks} blocks in {t2 - t1:.1f} s ({summary.fps:.1f} frames/s)"
