@@ -10,7 +10,7 @@ report about this rate for the Kinect v1). The model, applied to the ideal z-dep
 - quantisation: d' is rounded to DISPARITY_STEP_PX (1/8 pixel, the Kinect's sub-pixel resolution), so
   depth takes discrete values with steps dz(z) = z^2 * DISPARITY_STEP_PX / (f b) = 2.9 mm at 1 m, 4.6 cm
   at 4 m;
-- range: nothing nearer than MIN_RANGE_M or farther than MAX_RANGE_M (0.5-4.5 m);
+- range: nothing nearer than MIN_RANGE_M or farther than MAX_RANGE_M (0.5-4.5 m), true or measured;
 - far surfaces: beyond FAR_FADE_START_M a pixel is lost with a probability that rises linearly to
   FAR_LOSS_AT_MAX at MAX_RANGE_M (the projected pattern fades);
 - depth edges: pixels within EDGE_HOLE_PX (at 640 px width, scaled with the image) of a depth jump of
@@ -79,6 +79,6 @@ def kinect_depth(depth: np.ndarray, reflectance: np.ndarray, rng: np.random.Gene
     far = np.clip((z - FAR_FADE_START_M) / (MAX_RANGE_M - FAR_FADE_START_M), 0, 1) * FAR_LOSS_AT_MAX
     dark = np.clip((DARK_START - reflectance) / (DARK_START - DARK_FULL), 0, 1) * DARK_LOSS_MAX
     p_lost = 1 - (1 - np.nan_to_num(far)) * (1 - dark) * (1 - SPECKLE_LOSS)
-    lost = ~valid | (draw < p_lost) | _edge_band(depth) | ~(out > 0)
+    lost = ~valid | (draw < p_lost) | _edge_band(depth) | ~((out >= MIN_RANGE_M) & (out <= MAX_RANGE_M))
     out[lost] = np.nan
     return out.astype(np.float32)
