@@ -246,3 +246,26 @@ def test_kinect_scene_is_deterministic_and_seeded(tmp_path):
     for i in range(6):
         last = in_order.view(i)
     assert np.array_equal(alone.rgb, last.rgb) and np.array_equal(alone.depth, last.depth, equal_nan=True)
+
+
+def test_synth_command_defaults_to_the_realistic_scene_and_ideal_keeps_the_old_one(tmp_path, capsys):
+    from scenevggt.cli import main
+
+    real, ideal = tmp_path / "real.mcap", tmp_path / "ideal.mcap"
+    small = ["--frames", "6", "--width", "48", "--height", "36"]
+    assert main(["synth", "-o", str(real), *small]) == 0
+    assert main(["synth", "-o", str(ideal), *small, "--sensor", "ideal", "--masks", "exact"]) == 0
+    meta = {p: McapFile(p).metadata()[TOP.SYNTHETIC_METADATA] for p in (real, ideal)}
+    assert (meta[real]["sensor"], meta[real]["masks"]) == ("kinect", "noisy")
+    assert (meta[ideal]["sensor"], meta[ideal]["masks"]) == ("ideal", "exact")
+    old = SynthConfig(frames=6, width=48, height=36)
+    for f in FrameSource(ideal):
+        v = SyntheticScene(old).view(f.index)
+        assert f.depth_timestamp_ns == f.timestamp_ns
+        assert np.array_equal(f.rgb, v.rgb) and np.array_equal(f.instance_ids, v.instance_ids)
+    assert any(f.depth_timestamp_ns != f.timestamp_ns for f in FrameSource(real))
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_info:
+        main(["synth", "-o", str(tmp_path / "x.mcap"), *small, "--sensor", "perfect"])
+    assert exit_info.value.code == 2
+    assert "--sensor" in capsys.readouterr().err

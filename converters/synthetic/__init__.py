@@ -12,6 +12,11 @@ Objects (instance id: COCO class): 1-6 chair (1-3 front row left to right as see
 keeps its id), 10 handbag (chair 6), 11 dining table, 12 laptop (on the table). Id 0 = walls, floor,
 ceiling. Seats before the changes: free 2, 4; after: free 1, 2, 3.
 
+Sensor model (`SynthConfig(sensor="kinect")`, the `synth` command's default): a hand-held Kinect-like
+camera (kinect_depth.py, sensor_timing.py, colour_camera.py, the hand-held extras of path.py); masks
+(`masks="noisy"`, the command's default): a real instance segmenter's faults (mask_noise.py). The
+dataclass defaults are the ideal scene. The README's "sensor model" section lists every effect.
+
 Ground-truth semantics (GT_OBJECTS, GT_EVENTS, GT_SEATS, INSTANCE_CLASSES): see groundtruth.py; the
 class table lists the objects present at a time and is written at frame 0 and when it changes.
 
