@@ -10,8 +10,10 @@ from scenevggt.cli import main
 
 
 def test_demo_end_to_end(tmp_path, capsys, assert_valid_mcap):
+    """On the ideal scene (the 1 cm bound is for perfect input; the 90-frame story turns at ~170 deg/s)."""
     out = tmp_path / "demo.mcap"
-    rc = main(["demo", "-o", str(out), "--frames", "90", "--width", "320", "--height", "240", "--no-progress"])
+    rc = main(["demo", "-o", str(out), "--frames", "90", "--width", "320", "--height", "240", "--no-progress",
+               "--sensor", "ideal", "--masks", "exact"])
     assert rc == 0
     text = capsys.readouterr().out
     scene = tmp_path / "demo.input.mcap"
@@ -23,12 +25,23 @@ def test_demo_end_to_end(tmp_path, capsys, assert_valid_mcap):
     se3 = float(re.search(r"ATE \(se3.*RMSE ([0-9.]+) m", text).group(1))
     sim3 = float(re.search(r"ATE \(sim3.*RMSE ([0-9.]+) m", text).group(1))
     assert se3 < 0.01 and sim3 < 0.01, text
-    assert "objects:" in text and "90 frames" in text
+    assert "objects:" in text and "90 frames" in text and "sensor ideal, masks exact" in text
     assert re.search(r"\d+ free seats? of \d+ known", text) and re.search(r"(free|occupied) chair [0-9.]+ m", text), text
     # A second run refuses to overwrite without --force, and leaves the files alone.
     before = out.stat().st_mtime_ns
     assert main(["demo", "-o", str(out), "--frames", "90", "--no-progress"]) == 2
     assert "exists" in capsys.readouterr().err and out.stat().st_mtime_ns == before
+
+
+def test_demo_defaults_to_the_realistic_scene():
+    import argparse
+
+    from scenevggt.commands import demo
+
+    parser = argparse.ArgumentParser()
+    demo.add_arguments(parser)
+    args = parser.parse_args([])
+    assert (args.sensor, args.masks) == ("kinect", "noisy")
 
 
 def test_demo_vggt_needs_weights(capsys):

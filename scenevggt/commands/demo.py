@@ -1,7 +1,8 @@
 """`scenevggt demo`: the whole system end to end on the built-in synthetic scene, no GPU, no downloads.
 
-Renders the scene (next to OUT, or in a temporary folder), replays it through the pipeline (rgbd
-backend + recorded masks by default), writes the output MCAP and prints the evaluation against the
+Renders the scene (next to OUT, or in a temporary folder) with the realistic defaults (a hand-held
+Kinect-like sensor and noisy instance masks; `--sensor ideal --masks exact` for the perfect scene),
+replays it through the pipeline (rgbd backend + recorded masks by default), writes the output MCAP and prints the evaluation against the
 scene's ground truth (trajectory, objects, change events, free seats).
 """
 
@@ -24,10 +25,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--height", type=int, default=480, help="colour height (default 480)")
     parser.add_argument("--phone-depth", action="store_true", help="phone-LiDAR-like depth (256x192, noisy)")
     parser.add_argument("--seed", type=int, default=0, help="the scene's seed (textures, motion, sensor noise)")
-    parser.add_argument("--sensor", choices=["kinect", "ideal"], default="ideal",
-                        help="the scene's sensor model (see `scenevggt synth --help`; default ideal)")
-    parser.add_argument("--masks", choices=["noisy", "exact"], default="exact",
-                        help="the scene's recorded instance masks (see `scenevggt synth --help`; default exact)")
+    parser.add_argument("--sensor", choices=["kinect", "ideal"], default="kinect",
+                        help="the scene's sensor model: kinect (default, a hand-held Kinect-like camera) or ideal "
+                             "(see `scenevggt synth --help`)")
+    parser.add_argument("--masks", choices=["noisy", "exact"], default="noisy",
+                        help="the scene's recorded instance masks: noisy (default, as a real segmenter) or exact "
+                             "(see `scenevggt synth --help`)")
     parser.add_argument("--backend", choices=["rgbd", "vggt"], default="rgbd",
                         help="geometry backend: rgbd (CPU, default) or vggt (the paper's; needs --weights, a GPU)")
     parser.add_argument("--weights", metavar="PATH", help="VGGT weights (.safetensors / .pt) for --backend vggt")
