@@ -269,3 +269,18 @@ def test_synth_command_defaults_to_the_realistic_scene_and_ideal_keeps_the_old_o
         main(["synth", "-o", str(tmp_path / "x.mcap"), *small, "--sensor", "perfect"])
     assert exit_info.value.code == 2
     assert "--sensor" in capsys.readouterr().err
+
+
+def test_tum_folder_of_the_kinect_scene_has_depth_at_its_own_stamps_and_gaps(tmp_path):
+    from converters.synthetic import generate_synthetic_tum
+    from converters.synthetic.write_tum import tum_stamp
+
+    config = SynthConfig(frames=60, width=48, height=36, sensor="kinect")
+    folder = tmp_path / "tum"
+    report = generate_synthetic_tum(folder, config)
+    rgb = [line.split()[0] for line in (folder / "rgb.txt").read_text().splitlines() if not line.startswith("#")]
+    depth = [line.split()[0] for line in (folder / "depth.txt").read_text().splitlines() if not line.startswith("#")]
+    timing = SensorTiming(60, 30, 0)
+    expected = [tum_stamp(config.timestamp_ns(i) + timing.depth_offset_ns(i)) for i in range(60) if timing.has_depth(i)]
+    assert len(rgb) == 60 and depth == expected and report.pairs == len(expected) < 60
+    assert all((folder / "depth" / f"{s}.png").is_file() for s in depth)
