@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import sys
 import tempfile
 import time
@@ -91,6 +92,7 @@ def main() -> int:
     unknown = [n for n in names if n not in ROWS]
     if unknown:
         ap.error(f"unknown rows {unknown}; known: {', '.join(ROWS)}")
+    os.environ.setdefault("SCENEVGGT_NO_PROGRESS", "1")  # one line per row instead of per-frame bars
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
