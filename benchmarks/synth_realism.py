@@ -94,19 +94,18 @@ def main() -> int:
         ap.error(f"unknown rows {unknown}; known: {', '.join(ROWS)}")
     os.environ.setdefault("SCENEVGGT_NO_PROGRESS", "1")  # one line per row instead of per-frame bars
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for name in names:
-            rows.append(run_row(name, args, Path(tmp)))
-            print(f"  done {name}", file=sys.stderr, flush=True)
     print(f"{args.frames} frames {args.width}x{args.height}, seed {args.seed}, rgbd backend, recorded masks")
     print(f"{'row':>20} {'ATE se3 m':>10} {'ATE sim3 m':>10} {'scale':>7} {'objects':>8} {'ID sw':>6} "
-          f"{'events':>7} {'false ev':>8} {'seats':>6}")
-    for r in rows:
-        o = r["objects"]
-        seats = "-" if o.get("seat_accuracy") is None else f"{o['seat_accuracy']:.3f}"
-        print(f"{r['row']:>20} {r['ate_se3_m']:10.4f} {r['ate_sim3_m']:10.4f} {r['scale']:7.3f} "
-              f"{o.get('found', '-')!s:>4}/{o.get('gt_objects', '-')!s:<3} {o.get('id_switches', '-')!s:>6} "
-              f"{o.get('events_detected', '-')!s:>7} {o.get('events_false', '-')!s:>8} {seats:>6}")
+          f"{'events':>7} {'false ev':>8} {'seats':>6}", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        for name in names:  # each row as soon as it is measured (a full table takes a while)
+            r = run_row(name, args, Path(tmp))
+            rows.append(r)
+            o = r["objects"]
+            seats = "-" if o.get("seat_accuracy") is None else f"{o['seat_accuracy']:.3f}"
+            print(f"{r['row']:>20} {r['ate_se3_m']:10.4f} {r['ate_sim3_m']:10.4f} {r['scale']:7.3f} "
+                  f"{o.get('found', '-')!s:>4}/{o.get('gt_objects', '-')!s:<3} {o.get('id_switches', '-')!s:>6} "
+                  f"{o.get('events_detected', '-')!s:>7} {o.get('events_false', '-')!s:>8} {seats:>6}", flush=True)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"config": vars(args) | {"json": str(args.json)}, "rows": rows}, indent=1,
                                     sort_keys=True, default=str) + "\n")
