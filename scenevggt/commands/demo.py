@@ -1,7 +1,8 @@
 """`scenevggt demo`: the whole system end to end on the built-in synthetic scene, no GPU, no downloads.
 
-Renders the scene (next to OUT, or in a temporary folder), replays it through the pipeline (rgbd
-backend + recorded masks by default), writes the output MCAP and prints the evaluation against the
+Renders the scene (next to OUT, or in a temporary folder) with the realistic defaults (a hand-held
+Kinect-like sensor and noisy instance masks; `--sensor ideal --masks exact` for the perfect scene),
+replays it through the pipeline (rgbd backend + recorded masks by default), writes the output MCAP and prints the evaluation against the
 scene's ground truth (trajectory, objects, change events, free seats).
 """
 
@@ -23,6 +24,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--width", type=int, default=640, help="colour width (default 640)")
     parser.add_argument("--height", type=int, default=480, help="colour height (default 480)")
     parser.add_argument("--phone-depth", action="store_true", help="phone-LiDAR-like depth (256x192, noisy)")
+    parser.add_argument("--seed", type=int, default=0, help="the scene's seed (textures, motion, sensor noise)")
+    parser.add_argument("--sensor", choices=["kinect", "ideal"], default="kinect",
+                        help="the scene's sensor model: kinect (default, a hand-held Kinect-like camera) or ideal "
+                             "(see `scenevggt synth --help`)")
+    parser.add_argument("--masks", choices=["noisy", "exact"], default="noisy",
+                        help="the scene's recorded instance masks: noisy (default, as a real segmenter) or exact "
+                             "(see `scenevggt synth --help`)")
     parser.add_argument("--backend", choices=["rgbd", "vggt"], default="rgbd",
                         help="geometry backend: rgbd (CPU, default) or vggt (the paper's; needs --weights, a GPU)")
     parser.add_argument("--weights", metavar="PATH", help="VGGT weights (.safetensors / .pt) for --backend vggt")
@@ -62,7 +70,11 @@ def run(args: argparse.Namespace) -> int:
 
     if args.backend == "vggt" and not args.weights:
         raise ConfigError("--backend vggt needs --weights PATH (the VGGT-1B checkpoint; the demo downloads nothing)")
-    synth = SynthConfig(frames=args.frames, width=args.width, height=args.height, phone_depth=args.phone_depth)
+    # The rgbd backend cannot yet track a colour frame without depth, so the demo leaves those frames out of
+    # the rendered input (as `convert tum --drop-unpaired`); drop this once the backend tracks them.
+    synth = SynthConfig(seed=args.seed, frames=args.frames, width=args.width, height=args.height,
+                        phone_depth=args.phone_depth, sensor=args.sensor, masks=args.masks,
+                        drop_unpaired=args.backend == "rgbd")
     config = PipelineConfig(geometry=GeometryConfig(backend=args.backend, weights=args.weights),
                             semantics=SemanticsConfig(segmenter=args.segmenter), threads=args.threads,
                             device=_device(args))
@@ -86,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
         summary = replay(scene, output, config, ReplayOptions(force=True, progress=not args.no_progress))
         t2 = time.perf_counter()
         report, _, _ = evaluate(output, scene)
-        print(f"synthetic scene: {args.frames} frames {args.width}x{args.height} in {t1 - t0:.1f} s"
+        print(f"synthetic scene: {args.frames} frames {args.width}x{args.height}, seed {args.seed}, sensor {args.sensor}, "
+              f"masks {args.masks} in {t1 - t0:.1f} s"
               + (f" -> {scene}" if temp is None else ""))
         print(f"pipeline ({args.backend} backend, {args.segmenter} segmenter): {summary.frames_processed} frames, "
               f"{summary.blocks} blocks in {t2 - t1:.1f} s ({summary.fps:.1f} frames/s)"
