@@ -131,7 +131,7 @@ def _write_old_format_copy(src, dst) -> None:
 def test_files_written_before_the_change_still_read(tmp_path):
     from scenevggt.diff.compare import diff_files
     from scenevggt.eval.evaluate import evaluate
-    from scenevggt.semantics.seat_answers_file import answer_at
+    from scenevggt.eval.seat_answers_file import answer_at
 
     source = make_input(tmp_path / "in.mcap", with_gt_objects=True)
     new = tmp_path / "new.mcap"
