@@ -69,6 +69,39 @@ def test_ate_and_rpe_equal_evo(fixtures_dir, gt, est, alignment, max_diff, pairs
         assert round(ours.alignment.scale, 5) == 0.99697
 
 
+@pytest.mark.parametrize("case", [CASES[0], CASES[1], CASES[4], CASES[5]])
+def test_rotation_errors_equal_evo(fixtures_dir, case):
+    """ATE rotation RMSE (deg) and RPE rotation (deg per frame) against evo's rotation_angle_deg metrics."""
+    from evo.core import metrics, sync
+    from evo.tools import file_interface
+
+    gt, est, alignment, max_diff = case[:4]
+    ours = compute_ate(read_tum(fixtures_dir / gt), read_tum(fixtures_dir / est), alignment, max_diff)
+    ours_rpe = compute_rpe(ours.reference, ours.estimate)
+    ref = file_interface.read_tum_trajectory_file(str(fixtures_dir / gt))
+    other = file_interface.read_tum_trajectory_file(str(fixtures_dir / est))
+    ref, other = sync.associate_trajectories(ref, other, max_diff=max_diff)
+    if alignment != "none":
+        other.align(ref, correct_scale=alignment == "sim3")
+    ape = metrics.APE(metrics.PoseRelation.rotation_angle_deg)
+    ape.process_data((ref, other))
+    rpe = metrics.RPE(metrics.PoseRelation.rotation_angle_deg, delta=1, delta_unit=metrics.Unit.frames)
+    rpe.process_data((ref, other))
+    for key in ("rmse", "mean", "median", "max"):
+        assert ours.rotation_stats[key] == pytest.approx(ape.get_all_statistics()[key], abs=1e-4)
+        assert ours_rpe.rotation_stats[key] == pytest.approx(rpe.get_all_statistics()[key], abs=1e-4)
+    assert ours.rotation_stats["rmse"] > 0.1 and ours_rpe.rotation_stats["rmse"] > 0.01  # real, nonzero errors
+
+
+def test_scale_warning_only_for_sim3_on_metric_input():
+    from scenevggt.eval.evaluate import scale_warning
+
+    assert "56%" in scale_warning("sim3", 0.437, metric=True)
+    assert scale_warning("sim3", 1.04, metric=True) is None  # within 5 %
+    assert scale_warning("sim3", 0.437, metric=False) is None  # monocular: the scale is free
+    assert scale_warning("se3", 0.437, metric=True) is None
+
+
 def test_umeyama_recovers_a_similarity():
     rng = np.random.default_rng(3)
     x = rng.normal(size=(50, 3))
@@ -114,7 +147,8 @@ def test_eval_cli_on_a_replay(replayed, capsys):
     assert main(["eval", str(out), "--gt", str(rec), "--align", "none", "--json", str(report), "--plot",
                  str(plot)]) == 0
     r = json.loads(report.read_text())
-    for key in ("ate_rmse", "ate_mean", "ate_max", "pairs", "alignment", "scale", "rpe_trans_rmse"):
+    for key in ("ate_rmse", "ate_mean", "ate_max", "pairs", "alignment", "scale", "rpe_trans_rmse",
+                "ate_rot_rmse_deg", "rpe_rot_rmse_deg", "warnings"):
         assert key in r
     offset = float(np.linalg.norm(PLANTED_OFFSET))  # the scripted pipeline's planted error
     assert r["pairs"] == 12 and r["alignment"] == "none"

@@ -35,7 +35,10 @@ def format_report(r: dict) -> str:
              f"max dt {r['max_diff_s']} s): RMSE {r['ate_rmse']:.6f} m, mean {r['ate_mean']:.6f}, "
              f"median {r['ate_median']:.6f}, max {r['ate_max']:.6f}",
              f"RPE translation (delta {r['rpe_delta_frames']} frame): RMSE {r['rpe_trans_rmse']:.6f} m, "
-             f"mean {r['rpe_trans_mean']:.6f}, max {r['rpe_trans_max']:.6f}"]
+             f"mean {r['rpe_trans_mean']:.6f}, max {r['rpe_trans_max']:.6f}",
+             f"rotation: ATE RMSE {r['ate_rot_rmse_deg']:.4f} deg (max {r['ate_rot_max_deg']:.4f}), "
+             f"RPE RMSE {r['rpe_rot_rmse_deg']:.4f} deg per {r['rpe_delta_frames']} frame"]
+    lines += [f"warning: {w}" for w in r.get("warnings", [])]
     if "recon_chamfer" in r:
         lines.append(f"reconstruction: accuracy {r['recon_accuracy']:.4f} m, completion {r['recon_completion']:.4f} m, "
                      f"Chamfer {r['recon_chamfer']:.4f} m ({r['recon_est_points']} est / {r['recon_gt_points']} GT "

@@ -1,8 +1,9 @@
-"""Absolute and relative trajectory error (translation part), following evo's definitions.
+"""Absolute and relative trajectory error (translation and rotation parts), following evo's definitions.
 
 ATE: associate by timestamp, align the estimate onto the reference (Umeyama: sim3 with scale, se3,
-or none), error_i = |p_ref,i - p_est,i|. RPE: on the associated, aligned pair, for consecutive index
-pairs (i, i + delta): E = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j), error = |translation of E|.
+or none), error_i = |p_ref,i - p_est,i|; rotation: the angle of R_ref,i^T R_est,i (evo's APE with
+`rotation_angle_deg`). RPE: on the associated, aligned pair, for consecutive index pairs (i, i + delta):
+E = (Q_i^-1 Q_j)^-1 (P_i^-1 P_j), error = |translation of E| and the angle of its rotation.
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ class AteResult:
     estimate: Trajectory  # associated and aligned
     estimate_poses: int  # before association
     max_diff: float
+    rotation_stats: dict[str, float] | None = None  # degrees
+    rotation_errors_deg: np.ndarray | None = None
 
 
 @dataclass
@@ -35,6 +38,8 @@ class RpeResult:
     errors: np.ndarray
     pairs: int
     delta: int
+    rotation_stats: dict[str, float] | None = None  # degrees per `delta` frames
+    rotation_errors_deg: np.ndarray | None = None
 
 
 def compute_ate(reference: Trajectory, estimate: Trajectory, alignment: str = "sim3", max_diff: float = 0.01,
@@ -43,7 +48,15 @@ def compute_ate(reference: Trajectory, estimate: Trajectory, alignment: str = "s
     align = align_positions(est.positions, ref.positions, alignment)
     est_aligned = est.transformed(align.R, align.t, align.scale)
     errors = np.linalg.norm(ref.positions - est_aligned.positions, axis=1)
-    return AteResult(error_statistics(errors), errors, len(errors), align, ref, est_aligned, len(estimate), max_diff)
+    rot = rotation_angles_deg(np.einsum("nji,njk->nik", ref.rotations(), est_aligned.rotations()))
+    return AteResult(error_statistics(errors), errors, len(errors), align, ref, est_aligned, len(estimate), max_diff,
+                     error_statistics(rot), rot)
+
+
+def rotation_angles_deg(R: np.ndarray) -> np.ndarray:
+    """Angles in degrees of rotation matrices [N,3,3] (arccos of the clipped trace, as evo)."""
+    cos = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    return np.degrees(np.arccos(cos))
 
 
 def _relative(Ti: np.ndarray, Tj: np.ndarray) -> np.ndarray:
@@ -57,10 +70,12 @@ def compute_rpe(reference: Trajectory, estimate: Trajectory, delta: int = 1) -> 
     if delta < 1 or len(reference) <= delta:
         raise ValueError(f"RPE with delta {delta} needs more than {delta} poses, got {len(reference)}")
     Q, P = reference.poses(), estimate.poses()
-    errors = []
+    errors, rotations = [], []
     for i in range(0, len(Q) - delta, delta):
         j = i + delta
         E = np.linalg.inv(_relative(Q[i], Q[j])) @ _relative(P[i], P[j])
         errors.append(np.linalg.norm(E[:3, 3]))
+        rotations.append(E[:3, :3])
     errors = np.array(errors)
-    return RpeResult(error_statistics(errors), errors, len(errors), delta)
+    rot = rotation_angles_deg(np.array(rotations).reshape(-1, 3, 3))
+    return RpeResult(error_statistics(errors), errors, len(errors), delta, error_statistics(rot), rot)

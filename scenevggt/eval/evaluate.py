@@ -30,6 +30,18 @@ class EvalOptions:
     event_window_s: float = 5.0
 
 
+#: On metric input a Sim3 scale this far from 1 means the Sim3 ATE hides drift (issue 11).
+SCALE_WARNING_TOLERANCE = 0.05
+
+
+def scale_warning(alignment: str, scale: float, metric: bool) -> str | None:
+    """A warning when a Sim3 alignment had to rescale a trajectory that should already be metric."""
+    if alignment != "sim3" or not metric or abs(scale - 1.0) <= SCALE_WARNING_TOLERANCE:
+        return None
+    return (f"Sim3 scale {scale:.3f} is {abs(scale - 1.0):.0%} from 1 on metric input (sensor depth): the Sim3 ATE "
+            f"hides scale drift; compare --align se3")
+
+
 def _is_mcap(path: Path) -> bool:
     return path.suffix.lower() not in (".txt", ".tum", ".csv")
 
@@ -50,7 +62,14 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
         **{f"ate_{k}": v for k, v in ate.stats.items() if k != "sse"},
         "rpe_delta_frames": rpe.delta, "rpe_pairs": rpe.pairs,
         **{f"rpe_trans_{k}": v for k, v in rpe.stats.items() if k != "sse"},
+        **{f"ate_rot_{k}_deg": v for k, v in ate.rotation_stats.items() if k != "sse"},
+        **{f"rpe_rot_{k}_deg": v for k, v in rpe.rotation_stats.items() if k != "sse"},
+        "warnings": [],
     }
+    metric = _is_mcap(gt_path) and T.DEPTH_IMAGE in McapFile(gt_path).topics()
+    warning = scale_warning(options.alignment, ate.alignment.scale, metric)
+    if warning:
+        report["warnings"].append(warning)
     timeline = None
     if _is_mcap(est_path) and T.OBJECT_STATES in McapFile(est_path).topics():
         est_objects = read_timelines(est_path, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS)
