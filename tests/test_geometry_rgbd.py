@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 
 from data_schemas.records import CameraIntrinsics, Frame
-from scenevggt.errors import PipelineError
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.rgbd_backend import RGBDBackend
 from scenevggt.geometry.rotations import rotation_angle
@@ -76,11 +75,16 @@ def test_tracks_follow_the_scene(toy):
         assert np.median(err) < 0.5 and np.percentile(err, 95) < 2.0
 
 
-def test_missing_depth_is_a_clear_error(toy):
-    f = toy[0]
-    bare = Frame(index=5, timestamp_ns=f.timestamp_ns, rgb=f.rgb, intrinsics=f.intrinsics)
-    with pytest.raises(PipelineError, match="frame 5.*no|has none"):
-        RGBDBackend(GeometryConfig()).predict([f, bare])
+def test_a_frame_without_depth_is_tracked_not_an_error(toy):
+    f = toy[1]
+    bare = Frame(index=1, timestamp_ns=f.timestamp_ns, rgb=f.rgb, intrinsics=f.intrinsics,
+                 gt_T_world_camera=f.gt_T_world_camera)
+    frames = [toy[0], bare, toy[2]]
+    backend = RGBDBackend(GeometryConfig(rgbd_width=0))
+    pred = backend.predict(frames)
+    assert backend.colour_only_frames == [1] and backend.failures == 0
+    t_err, r_err = relative_errors(pred.E_camera_world, frames)
+    assert t_err.max() < 0.005 and r_err.max() < 0.3, (t_err, r_err)
 
 
 def test_phone_depth_is_resampled_to_the_colour_grid():

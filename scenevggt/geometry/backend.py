@@ -18,6 +18,9 @@ class ListPrediction:
     E_camera_world: world-to-camera extrinsics [S,4,4] relative to list frame 0 (E_0 = I).
     depth / depth_conf: [S,H,W] at colour resolution; NaN = no depth. metric: depth and translations
     are already in metres (no scale needed). track: query points [N,2] in frame-0 pixels -> tracks.
+    continuous: the poses of every list come from one track that outlives the lists (a keyframe keeps the
+    pose it had in the previous list), so the stream anchors the list on the keyframe's raw pose; a
+    smoothed anchor would add its smoothing residual as drift at every block.
     """
 
     E_camera_world: np.ndarray
@@ -27,6 +30,7 @@ class ListPrediction:
     metric: bool
     track: Callable[[np.ndarray], TrackResult]
     timings: dict[str, float]
+    continuous: bool = False
 
 
 class GeometryBackend(Protocol):

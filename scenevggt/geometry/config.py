@@ -58,17 +58,21 @@ class GeometryConfig:
     map_stride: int = 4  # unproject every stride-th pixel in x and y
     map_max_depth: float = 6.0  # metres; farther points are too noisy for the map
 
-    # rgbd backend (CPU): Open3D RGB-D odometry within the list, at a working width.
+    # rgbd backend (CPU): keyframe-based Open3D RGB-D tracking (rgbd_tracker.py), at a working width.
     rgbd_width: int = 320  # odometry resolution (height keeps the aspect); 0 = the colour resolution
     rgbd_method: str = "hybrid"
     rgbd_iterations: tuple[int, ...] = (30, 20, 10, 5)  # per pyramid level, coarse to fine (Open3D order);
     # 4 levels (coarsest 40 px wide at 320) converge from a constant-velocity guess at turns up to ~170 deg/s
-    rgbd_keyframe_interval: int = 10  # frames registered against one anchor before it is renewed
+    rgbd_keyframe_interval: int = 30  # at most this many frames are tracked against one keyframe
+    rgbd_keyframe_angle_deg: float = 10.0  # a new keyframe beyond this rotation from the current one
+    rgbd_keyframe_distance_m: float = 0.10  # ... or this translation
     rgbd_min_fitness: float = 0.3  # below this inlier fraction a registration counts as failed
-    # Below this fitness against the anchor (fast turns) the frame is also registered against the frame just
-    # before it (the better of the two is kept) and becomes the anchor: far anchors give false minima.
-    rgbd_renew_fitness: float = 0.6
+    # Below this fraction of the keyframe's first fitness (fast turns: the overlap shrinks) the frame is also
+    # registered against the frame just before it (the better is kept) and becomes the keyframe.
+    rgbd_renew_overlap: float = 0.8
     rgbd_depth_max: float = 6.0  # metres used by odometry
+    rgbd_edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
+    rgbd_depth_time: bool = True  # move depth to the colour instant (constant velocity) when their stamps differ
 
     # vggt backend
     vggt_resolution: int = 518  # model input width
@@ -101,10 +105,12 @@ class GeometryConfig:
             problems.append("voxel_size must be > 0 and map_stride >= 1")
         if self.rgbd_width < 0 or not self.rgbd_iterations or min(self.rgbd_iterations) < 1:
             problems.append("rgbd_width must be >= 0 and rgbd_iterations positive")
-        if not 0 <= self.rgbd_min_fitness <= 1 or not 0 <= self.rgbd_renew_fitness <= 1:
-            problems.append("rgbd_min_fitness and rgbd_renew_fitness must be in [0, 1]")
+        if not 0 <= self.rgbd_min_fitness <= 1 or not 0 <= self.rgbd_renew_overlap <= 1:
+            problems.append("rgbd_min_fitness and rgbd_renew_overlap must be in [0, 1]")
         if self.rgbd_keyframe_interval < 1:
             problems.append("rgbd_keyframe_interval must be >= 1")
+        if self.rgbd_keyframe_angle_deg <= 0 or self.rgbd_keyframe_distance_m <= 0 or self.rgbd_edge_jump < 0:
+            problems.append("rgbd_keyframe_angle_deg and rgbd_keyframe_distance_m must be > 0, rgbd_edge_jump >= 0")
         if problems:
             raise ConfigError("invalid GeometryConfig: " + "; ".join(problems))
 

@@ -1,11 +1,11 @@
-"""The `rgbd` geometry backend: sensor depth, Open3D RGB-D odometry, Lucas-Kanade tracks. CPU, no weights.
+"""The `rgbd` geometry backend: sensor depth, keyframe-based dense RGB-D tracking, Lucas-Kanade tracks. CPU.
 
-Poses: every list frame is registered against an anchor frame of the list (frame 0 first), renewed
-every `rgbd_keyframe_interval` frames or as soon as the fitness against it drops below
-`rgbd_renew_fitness` (a fast turn), so drift grows by one hop per anchor rather than per frame. A weak
-registration is also tried against the frame just before (from the previous list for the first block
-frame) and the better one kept. The poses of the previous list seed constant-velocity guesses (the
-previous keyframes and the frames before the block were all in it), which keeps turns converging.
+Poses come from one continuous `KeyframeTracker` that outlives the lists: each frame is tracked once,
+when it first appears (the keyframes a list repeats from the previous one keep their pose), and a list's
+poses are that track seen from the list's first frame. So block boundaries add no drift, and the stream
+anchors each list on the raw keyframe pose (`ListPrediction.continuous`). Colour frames without depth are
+tracked photometrically against the last frame with depth; they get no depth (confidence at the floor,
+so they add nothing to the map) and are counted in `colour_only_frames`.
 """
 
 from __future__ import annotations
@@ -15,13 +15,22 @@ import time
 import numpy as np
 
 from data_schemas.records import Frame
-from scenevggt.errors import PipelineError
 
 from .backend import ListPrediction
 from .config import GeometryConfig
 from .flow_tracks import track_points
-from .rgbd_odometry import OdometryImage, prepare, register
+from .rgbd_odometry import downsample
+from .rgbd_tracker import KeyframeTracker, TrackerSettings
 from .sensor_depth import depth_confidence, depth_on_colour_grid, device_confidence_on_colour_grid
+
+
+def tracker_settings(cfg: GeometryConfig) -> TrackerSettings:
+    return TrackerSettings(method=cfg.rgbd_method, iterations=cfg.rgbd_iterations, depth_max=cfg.rgbd_depth_max,
+                           min_fitness=cfg.rgbd_min_fitness, renew_overlap=cfg.rgbd_renew_overlap,
+                           keyframe_angle_deg=cfg.rgbd_keyframe_angle_deg,
+                           keyframe_distance_m=cfg.rgbd_keyframe_distance_m,
+                           keyframe_interval=cfg.rgbd_keyframe_interval, edge_jump=cfg.rgbd_edge_jump,
+                           compensate_depth_time=cfg.rgbd_depth_time)
 
 
 class RGBDBackend:
@@ -29,54 +38,14 @@ class RGBDBackend:
 
     def __init__(self, config: GeometryConfig) -> None:
         self.config = config
-        self._previous_poses: dict[int, np.ndarray] = {}  # frame index -> pose in the previous list
-        self._images: dict[int, OdometryImage] = {}  # prepared images of the previous list (keyframes reuse)
-        self.failures = 0
+        self.tracker = KeyframeTracker(tracker_settings(config))
+        self._poses: dict[int, np.ndarray] = {}  # frame index -> tracked pose (frames of the last list)
+        self.colour_only_frames: list[int] = []  # frames of the last list tracked without depth (first seen there)
+        self.status: dict[int, str] = {}  # frame index -> tracker status (frames of the last list)
 
-    def _prior(self, frames: list[Frame], poses: list[np.ndarray], i: int) -> np.ndarray:
-        """Initial guess of frames[i]'s pose in the list: its pose in the previous list, else constant velocity.
-
-        The two frames before frames[i] may lie in this list, in the previous one or one in each (the first
-        block frames follow a keyframe that need not be their neighbour); without a velocity at a fast turn
-        odometry starts several degrees off and can settle in a false minimum.
-        """
-        prev = self._previous_poses
-        f = frames[i].index
-        origin = frames[0].index
-        known = {frames[j].index: poses[j] for j in range(i)}
-        if origin in prev:
-            base = np.linalg.inv(prev[origin])
-            if f in prev:
-                return base @ prev[f]
-            for g in (f - 1, f - 2):
-                if g not in known and g in prev:
-                    known[g] = base @ prev[g]
-        if f - 1 in known and f - 2 in known:
-            return known[f - 1] @ np.linalg.inv(known[f - 2]) @ known[f - 1]
-        if f - 1 in known:
-            return known[f - 1].copy()
-        return poses[i - 1].copy()
-
-    def _register(self, source: OdometryImage, T_list_source: np.ndarray, target: OdometryImage,
-                  guess: np.ndarray) -> tuple[np.ndarray | None, float]:
-        """Target's pose in the list via the source (None when odometry fails) and the fitness."""
-        cfg = self.config
-        outcome = register(source, target, np.linalg.inv(T_list_source) @ guess, cfg.rgbd_method, cfg.rgbd_iterations,
-                           cfg.rgbd_depth_max, cfg.rgbd_min_fitness)
-        if not outcome.ok:
-            return None, -1.0
-        return T_list_source @ outcome.T_source_target, outcome.fitness
-
-    def _neighbour(self, frames: list[Frame], images: list[OdometryImage], poses: list[np.ndarray], i: int,
-                   anchor: int) -> tuple[OdometryImage, np.ndarray] | None:
-        """The frame just before frames[i] (in this list, else from the previous list) and its list pose."""
-        f = frames[i].index
-        if i >= 2:
-            return None if anchor == i - 1 else (images[i - 1], poses[i - 1])
-        prev, origin = self._previous_poses, frames[0].index
-        if origin == f - 1 or f - 1 not in self._images or f - 1 not in prev or origin not in prev:
-            return None
-        return self._images[f - 1], np.linalg.inv(prev[origin]) @ prev[f - 1]
+    @property
+    def failures(self) -> int:
+        return self.tracker.failures
 
     def predict(self, frames: list[Frame]) -> ListPrediction:
         cfg = self.config
@@ -85,40 +54,32 @@ class RGBDBackend:
         for f in frames:
             d = depth_on_colour_grid(f)
             if d is None:
-                raise PipelineError(f"the rgbd backend needs sensor depth, but frame {f.index} "
-                                    f"(t={f.timestamp_ns} ns) has none; use --backend vggt for RGB-only input")
+                d = np.full((f.intrinsics.height, f.intrinsics.width), np.nan, np.float32)
+                confs.append(np.ones(d.shape, np.float32))  # the floor: unusable
+            else:
+                confs.append(depth_confidence(d, device_confidence_on_colour_grid(f)))
             depths.append(d)
-            confs.append(depth_confidence(d, device_confidence_on_colour_grid(f)))
         depth = np.stack(depths).astype(np.float32)
         conf = np.stack(confs)
         t1 = time.perf_counter()
-        images = [self._images.get(f.index) or prepare(f.rgb, d, f.intrinsics, cfg.rgbd_width)
-                  for f, d in zip(frames, depths)]
-        poses = [np.eye(4)]
-        anchor = 0
-        for i in range(1, len(frames)):
-            guess = self._prior(frames, poses, i)
-            pose, fitness = self._register(images[anchor], poses[anchor], images[i], guess)
-            weak = fitness < cfg.rgbd_renew_fitness
-            if weak:
-                # Little overlap with the anchor (a fast turn): the frame just before is one small hop away,
-                # and a low-fitness solution against a far anchor can be a false minimum.
-                neighbour = self._neighbour(frames, images, poses, i, anchor)
-                if neighbour is not None:
-                    alt_pose, alt_fitness = self._register(*neighbour, images[i], guess)
-                    if alt_fitness > fitness:
-                        pose, fitness = alt_pose, alt_fitness
-            if pose is None:
-                self.failures += 1
-                poses.append(guess)  # keep the motion prior rather than a diverged solution
-            else:
-                poses.append(pose)
-            if (weak and pose is not None) or i - anchor >= cfg.rgbd_keyframe_interval:
-                anchor = i  # renew before the overlap with the anchor gets too small
+        status, colour_only = {}, []
+        for f, d in zip(frames, depths):
+            if f.index in self._poses:
+                status[f.index] = self.status.get(f.index, "known")
+                continue
+            has_depth = f.depth is not None
+            rgb, small, K = downsample(f.rgb, d if has_depth else None, f.intrinsics, cfg.rgbd_width)
+            result = self.tracker.track(rgb, small, K, f.timestamp_ns, f.depth_timestamp_ns)
+            self._poses[f.index] = result.T_world_camera
+            status[f.index] = result.status
+            if not has_depth:
+                colour_only.append(f.index)
         t2 = time.perf_counter()
-        T_list_camera = np.stack(poses)
-        self._previous_poses = {f.index: T for f, T in zip(frames, T_list_camera)}
-        self._images = {f.index: im for f, im in zip(frames, images)}
+        origin = np.linalg.inv(self._poses[frames[0].index])
+        T_list_camera = np.stack([origin @ self._poses[f.index] for f in frames])
+        self._poses = {f.index: self._poses[f.index] for f in frames}
+        self.status = status
+        self.colour_only_frames = colour_only
         intrinsics = [f.intrinsics for f in frames]
         rgbs = [f.rgb for f in frames]
 
@@ -130,4 +91,5 @@ class RGBDBackend:
 
         E = np.linalg.inv(T_list_camera)
         return ListPrediction(E_camera_world=E, depth=depth, depth_conf=conf, intrinsics=intrinsics, metric=True,
-                              track=track, timings={"backend_depth_s": t1 - t0, "backend_odometry_s": t2 - t1})
+                              track=track, timings={"backend_depth_s": t1 - t0, "backend_odometry_s": t2 - t1},
+                              continuous=True)

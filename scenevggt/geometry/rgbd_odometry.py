@@ -30,18 +30,24 @@ class OdometryOutcome:
     ok: bool
 
 
-def prepare(rgb: np.ndarray, depth: np.ndarray, intrinsics: CameraIntrinsics, width: int) -> OdometryImage:
-    """Downsample colour (area) and depth (nearest) to `width` (0 = keep) and wrap them for Open3D."""
+def downsample(rgb: np.ndarray, depth: np.ndarray | None, intrinsics: CameraIntrinsics,
+               width: int) -> tuple[np.ndarray, np.ndarray | None, CameraIntrinsics]:
+    """Colour (area) and depth (nearest, keeps edges sharp) at `width` (0 = keep), with the matching K."""
     import cv2
+
+    if not width or width == intrinsics.width:
+        return rgb, depth, intrinsics
+    height = int(round(intrinsics.height * width / intrinsics.width))
+    rgb = cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
+    if depth is not None:
+        depth = cv2.resize(depth, (width, height), interpolation=cv2.INTER_NEAREST)
+    return rgb, depth, intrinsics.scaled(width, height)
+
+
+def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryImage:
+    """Colour (uint8) and depth (metres, NaN invalid) as an Open3D RGB-D image."""
     import open3d as o3d
 
-    if width and width != intrinsics.width:
-        height = int(round(intrinsics.height * width / intrinsics.width))
-        K = intrinsics.scaled(width, height)
-        rgb = cv2.resize(rgb, (width, height), interpolation=cv2.INTER_AREA)
-        depth = cv2.resize(depth, (width, height), interpolation=cv2.INTER_NEAREST)
-    else:
-        K = intrinsics
     colour = np.ascontiguousarray(rgb, dtype=np.float32) / np.float32(255.0)
     z = np.ascontiguousarray(np.nan_to_num(depth, nan=0.0), dtype=np.float32)
     image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3d.core.Tensor(colour)),
@@ -51,7 +57,7 @@ def prepare(rgb: np.ndarray, depth: np.ndarray, intrinsics: CameraIntrinsics, wi
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
              method: str = "hybrid", iterations: tuple[int, ...] = (30, 20, 10, 5), depth_max: float = 6.0,
-             min_fitness: float = 0.3) -> OdometryOutcome:
+             min_fitness: float = 0.3, loss=None) -> OdometryOutcome:
     """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess."""
     import open3d as o3d
     from open3d.t.pipelines import odometry
@@ -65,9 +71,25 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
     try:
         with open3d_single_thread():
             result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, init, 1.0, float(depth_max),
-                                                        criteria, methods[method], odometry.OdometryLossParams())
+                                                        criteria, methods[method], loss or odometry.OdometryLossParams())
     except RuntimeError:  # singular system: too little structure or overlap
         return OdometryOutcome(np.array(init_T_source_target, dtype=np.float64), 0.0, False)
     T = np.linalg.inv(result.transformation.numpy().astype(np.float64))
     fitness = float(result.fitness)
     return OdometryOutcome(T, fitness, bool(np.isfinite(T).all() and fitness >= min_fitness))
+
+
+def register_colour_only(source: OdometryImage, rgb: np.ndarray, K: CameraIntrinsics, init_T_source_target: np.ndarray,
+                         iterations: tuple[int, ...] = (30, 20, 10, 5), depth_max: float = 6.0,
+                         min_fitness: float = 0.3) -> OdometryOutcome:
+    """Pose of a colour-only image in an RGB-D source, by photometric alignment alone.
+
+    Open3D's intensity term takes its 3D points from the source and only checks that the target has depth
+    close to the projected point; a target depth that is valid everywhere with an unbounded outlier
+    threshold turns that check off, which leaves pure direct image alignment (source depth, both colours).
+    """
+    from open3d.t.pipelines import odometry
+
+    target = wrap(rgb, np.ones(rgb.shape[:2], np.float32), K)
+    loss = odometry.OdometryLossParams(depth_outlier_trunc=1e6)
+    return register(source, target, init_T_source_target, "intensity", iterations, depth_max, min_fitness, loss)

@@ -109,7 +109,7 @@ class GeometryStream:
         timings["align_smooth_s"] = t3 - t2
 
         chosen = block_keyframes(list(block), cfg.keyframes, cfg.keyframe_strategy, cfg.orb_features)
-        anchor = T_smooth if cfg.anchor_pose == "smoothed" else T_raw
+        anchor = T_smooth if cfg.anchor_pose == "smoothed" and not pred.continuous else T_raw
         self.memory = [Keyframe(frame=block[i], E_anchor=np.linalg.inv(anchor[k + i]), T_world_camera_raw=T_raw[k + i],
                                 T_world_camera_smoothed=T_smooth[k + i], depth=depth[k + i], mask=masks[k + i])
                        for i in chosen]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -29,4 +30,4 @@ class BlockResult:
     objects: list[ObjectState] = field(default_factory=list)
     events: list[ChangeEvent] = field(default_factory=list)
     seats: list[SeatAnswer] = field(default_factory=list)
-    diagnostics: dict[str, float] = field(default_factory=dict)  # timings / memory: not deterministic
+    diagnostics: dict[str, Any] = field(default_factory=dict)  # timings / memory (floats), frame lists: not deterministic

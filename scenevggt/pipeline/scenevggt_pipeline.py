@@ -136,6 +136,12 @@ class SceneVGGTPipeline:
         failures = getattr(self.backend, "failures", None)
         if failures is not None:
             diagnostics["geometry.odometry_failures"] = float(failures)
+        colour_only = getattr(self.backend, "colour_only_frames", None)
+        if colour_only is not None:  # colour frames without depth, tracked photometrically
+            in_block = {f.index for f in block}
+            listed = [int(i) for i in colour_only if i in in_block]
+            diagnostics["geometry.colour_only_frames"] = listed
+            diagnostics["geometry.colour_only_count"] = float(len(listed))
         diagnostics.update({k_: float(v) for k_, v in semantic_diag.items()})
         result = BlockResult(block_index=self._block_index, timestamp_ns=block[-1].timestamp_ns, frames=poses,
                              map_points=new_points, map_colors=new_colors,

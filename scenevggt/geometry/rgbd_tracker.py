@@ -1,0 +1,201 @@
+"""Keyframe-based dense RGB-D tracking: one continuous camera track across lists and blocks.
+
+Every frame is aligned (Open3D multi-scale RGB-D odometry, Huber-robust hybrid photometric + geometric
+terms) against the current keyframe rather than the previous frame, starting from a constant-velocity
+guess (the rotation prior that keeps fast turns in the basin of convergence). Depth is first moved to
+the colour instant with the same motion model (`depth_timing`), and pixels at depth discontinuities are
+dropped (mixed pixels and occlusion edges move inconsistently under rotation). The keyframe is renewed
+when the overlap (odometry fitness) falls or the camera has turned or moved too far from it; a weak
+registration is retried against the previous frame and the better one kept. Overlap is judged relative
+to the keyframe's first registration, so it does not depend on how much valid depth a sensor delivers. Colour frames without
+depth are aligned photometrically against the last frame that had depth and never become keyframes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from data_schemas.records import CameraIntrinsics
+
+from .depth_timing import MIN_OFFSET_S, depth_at_colour_time
+from .motion_model import Velocity
+from .rgbd_odometry import OdometryImage, register, register_colour_only, wrap
+from .rotations import rotation_angle
+
+
+@dataclass(frozen=True)
+class TrackerSettings:
+    method: str = "hybrid"
+    iterations: tuple[int, ...] = (30, 20, 10, 5)
+    depth_max: float = 6.0
+    min_fitness: float = 0.3  # below: the registration failed
+    # Below this fraction of the fitness of the keyframe's first registration (its near-full overlap; absolute
+    # fitness depends on how much valid depth a sensor gives) retry against the previous frame and renew.
+    renew_overlap: float = 0.8
+    keyframe_angle_deg: float = 10.0  # renew the keyframe beyond this rotation from it
+    keyframe_distance_m: float = 0.10  # ... or this translation
+    keyframe_interval: int = 30  # ... or after this many frames
+    edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
+    compensate_depth_time: bool = True
+
+
+@dataclass
+class TrackedFrame:
+    T_world_camera: np.ndarray
+    status: str  # "keyframe" | "tracked" | "colour_only" | "failed" | "first"
+    fitness: float
+
+
+def reject_depth_edges(depth: np.ndarray, jump: float) -> np.ndarray:
+    """NaN where the local 3x3 depth range exceeds `jump` * z (occlusion boundaries, mixed pixels)."""
+    import cv2
+
+    if jump <= 0:
+        return depth
+    z = np.nan_to_num(depth, nan=0.0).astype(np.float32)
+    kernel = np.ones((3, 3), np.uint8)
+    hi = cv2.dilate(z, kernel)
+    lo = cv2.erode(np.where(z > 0, z, np.float32(1e6)), kernel)
+    edge = (hi - lo) > jump * np.maximum(z, 1e-3)
+    return np.where(edge | (z <= 0), np.nan, depth).astype(np.float32)
+
+
+class KeyframeTracker:
+    """Feed frames in time order (`track`); poses are camera-to-world in the first frame's camera."""
+
+    def __init__(self, settings: TrackerSettings) -> None:
+        self.s = settings
+        self.keyframe: tuple[OdometryImage, np.ndarray] | None = None  # image, pose
+        self.since_keyframe = 0
+        self.reference_fitness: float | None = None  # fitness of the first registration against the keyframe
+        self.keyframe_capture: tuple | None = None
+        self.keyframe_time = 0
+        self.previous: tuple[OdometryImage | None, np.ndarray, int] | None = None  # image, pose, t_ns
+        self.last_depth: tuple[OdometryImage, np.ndarray] | None = None
+        self.velocity = Velocity.zero()
+        self.failures = 0
+
+    def _guess(self, t_ns: int) -> np.ndarray:
+        _, T_prev, t_prev = self.previous
+        return T_prev @ self.velocity.motion_over((t_ns - t_prev) * 1e-9)
+
+    def _image(self, rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics, t_colour_ns: int,
+               t_depth_ns: int, velocity: Velocity | None = None) -> OdometryImage:
+        offset_s = (t_depth_ns - t_colour_ns) * 1e-9
+        if self.s.compensate_depth_time and abs(offset_s) >= MIN_OFFSET_S:
+            depth = depth_at_colour_time(depth, K.K, (velocity or self.velocity).motion_over(offset_s))
+        return wrap(rgb, reject_depth_edges(depth, self.s.edge_jump), K)
+
+    def _lagged(self, t_colour_ns: int, t_depth_ns: int | None) -> bool:
+        return (self.s.compensate_depth_time and t_depth_ns is not None
+                and abs(t_depth_ns - t_colour_ns) * 1e-9 >= MIN_OFFSET_S)
+
+    def _align(self, source: tuple[OdometryImage, np.ndarray], target: OdometryImage,
+               guess: np.ndarray) -> tuple[np.ndarray | None, float]:
+        image, T_source = source
+        out = register(image, target, np.linalg.inv(T_source) @ guess, self.s.method, self.s.iterations,
+                       self.s.depth_max, self.s.min_fitness)
+        return (T_source @ out.T_source_target if out.ok else None), out.fitness
+
+    def track(self, rgb: np.ndarray, depth: np.ndarray | None, K: CameraIntrinsics, t_colour_ns: int,
+              t_depth_ns: int | None = None) -> TrackedFrame:
+        """Pose at the colour instant. `rgb`/`depth` at the working resolution of K (depth NaN invalid)."""
+        if self.previous is None:
+            if depth is None:
+                result = TrackedFrame(np.eye(4), "first", 0.0)
+                self.previous = (None, result.T_world_camera, t_colour_ns)
+                return result
+            t_depth_ns = t_depth_ns if t_depth_ns is not None else t_colour_ns
+            image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
+            self._new_keyframe(image, np.eye(4), t_colour_ns,
+                               (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None)
+            self.last_depth = (image, np.eye(4))
+            self.previous = (image, np.eye(4), t_colour_ns)
+            return TrackedFrame(np.eye(4), "first", 1.0)
+        guess = self._guess(t_colour_ns)
+        if depth is None:
+            result = self._track_colour_only(rgb, K, guess)
+            image = None
+        else:
+            t_depth_ns = t_depth_ns if t_depth_ns is not None else t_colour_ns
+            image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
+            capture = (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None
+            result, image = self._track_rgbd(image, guess, t_colour_ns, capture)
+        _, T_prev, t_prev = self.previous
+        if result.status != "failed":
+            self.velocity = Velocity.between(T_prev, result.T_world_camera, (t_colour_ns - t_prev) * 1e-9)
+        self.previous = (image, result.T_world_camera, t_colour_ns)
+        if image is not None:
+            self.last_depth = (image, result.T_world_camera)
+        return result
+
+    def _track_colour_only(self, rgb: np.ndarray, K: CameraIntrinsics, guess: np.ndarray) -> TrackedFrame:
+        if self.last_depth is None:
+            return TrackedFrame(guess, "colour_only", 0.0)
+        image, T_source = self.last_depth
+        out = register_colour_only(image, rgb, K, np.linalg.inv(T_source) @ guess, self.s.iterations,
+                                   self.s.depth_max, self.s.min_fitness)
+        if not out.ok:
+            self.failures += 1
+            return TrackedFrame(guess, "failed", out.fitness)
+        return TrackedFrame(T_source @ out.T_source_target, "colour_only", out.fitness)
+
+    def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: tuple | None = None) -> None:
+        self.keyframe = (image, pose)
+        self.keyframe_time = t_ns
+        self.keyframe_capture = capture  # raw inputs while its depth awaits a better velocity
+        self.since_keyframe = 0
+        self.reference_fitness = None
+
+    def _refresh_keyframe(self, velocity: Velocity) -> None:
+        """Re-time the keyframe's depth with the motion actually seen from it to the next frame.
+
+        Its depth was moved with the velocity known before it (none at all for the first frame); the
+        registration of the following frame measures the motion around it, which is what the shift needs.
+        """
+        rgb, depth, K, t_colour_ns, t_depth_ns = self.keyframe_capture
+        self.keyframe_capture = None
+        image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns, velocity)
+        if self.last_depth is not None and self.last_depth[0] is self.keyframe[0]:
+            self.last_depth = (image, self.last_depth[1])
+        self.keyframe = (image, self.keyframe[1])
+
+    def _track_rgbd(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
+                    capture: tuple | None = None) -> tuple[TrackedFrame, OdometryImage]:
+        """The frame's pose and its image (re-timed when the keyframe was)."""
+        s = self.s
+        if self.keyframe is None:  # the sequence started with colour-only frames
+            self._new_keyframe(image, guess, t_ns, capture)
+            return TrackedFrame(guess, "keyframe", 1.0), image
+        pose, fitness = self._align(self.keyframe, image, guess)
+        if self.reference_fitness is None and pose is not None:
+            if self.keyframe_capture is not None or capture is not None:
+                # Re-time both depths with the motion just measured from the keyframe, and align again.
+                velocity = Velocity.between(self.keyframe[1], pose, (t_ns - self.keyframe_time) * 1e-9)
+                if self.keyframe_capture is not None:
+                    self._refresh_keyframe(velocity)
+                if capture is not None:
+                    image = self._image(*capture, velocity)
+                pose, fitness = self._align(self.keyframe, image, pose)
+            self.reference_fitness = fitness
+        weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
+        prev_image, T_prev, _ = self.previous
+        if weak and prev_image is not None and prev_image is not self.keyframe[0]:
+            alt, alt_fitness = self._align((prev_image, T_prev), image, guess)
+            if alt_fitness > fitness:
+                pose, fitness = alt, alt_fitness
+        self.since_keyframe += 1
+        if pose is None:
+            self.failures += 1
+            # Start over from here: a keyframe the camera has left behind would keep failing.
+            self._new_keyframe(image, guess, t_ns)
+            return TrackedFrame(guess, "failed", fitness), image
+        rel = np.linalg.inv(self.keyframe[1]) @ pose
+        far = (np.degrees(rotation_angle(rel[:3, :3])) > s.keyframe_angle_deg
+               or np.linalg.norm(rel[:3, 3]) > s.keyframe_distance_m or self.since_keyframe >= s.keyframe_interval)
+        if weak or far:
+            self._new_keyframe(image, pose, t_ns, capture)
+            return TrackedFrame(pose, "keyframe", fitness), image
+        return TrackedFrame(pose, "tracked", fitness), image
