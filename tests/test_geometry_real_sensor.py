@@ -103,3 +103,29 @@ def test_colour_only_frames_are_tracked_and_listed(lagged_frames):
     assert np.isnan(pred.depth[3]).all() and (pred.depth_conf[3] == 1.0).all()  # nothing for the map
     t_err, r_err = errors(pred, frames)
     assert r_err.max() < 0.5 and t_err.max() < 0.015, (r_err, t_err)
+
+
+class _Source:
+    """What the replay's pre-flight check reads of a FrameSource."""
+
+    def __init__(self, colour_ns, depth_for):
+        self.color_ns, self.depth_for, self.depth_max_dt_ns = np.array(colour_ns), depth_for, 20_000_000
+
+    def __len__(self):
+        return len(self.color_ns)
+
+
+def test_rgbd_without_any_depth_is_refused_before_the_run(capsys):
+    from pathlib import Path
+
+    from scenevggt.config import PipelineConfig
+    from scenevggt.errors import InputError
+    from scenevggt.replay.runner import check_backend_inputs
+
+    with pytest.raises(InputError, match=r"in\.mcap: the rgbd backend needs sensor depth, but none of its 3"):
+        check_backend_inputs(Path("in.mcap"), _Source([1, 2, 3], {}), PipelineConfig(), announce=False)
+    check_backend_inputs(Path("in.mcap"), _Source([1, 2, 3], {1: 1, 3: 4}), PipelineConfig(), announce=True)
+    assert "1 of 3 colour frames have no depth" in capsys.readouterr().err
+    vggt = PipelineConfig()
+    vggt.geometry.backend = "vggt"
+    check_backend_inputs(Path("in.mcap"), _Source([1, 2, 3], {}), vggt, announce=False)  # RGB-only is fine

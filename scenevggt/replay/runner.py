@@ -101,6 +101,24 @@ def open_source(input_path: Path, options: ReplayOptions) -> FrameSource:
     return source
 
 
+def check_backend_inputs(input_path: Path, source: FrameSource, config: PipelineConfig, announce: bool) -> None:
+    """What the backend cannot use, found before the first frame: no depth at all for `rgbd`.
+
+    Colour frames without depth are fine (tracked photometrically, listed in the diagnostics); their
+    count is said once up front.
+    """
+    if config.geometry.backend != "rgbd":
+        return
+    paired = sum(1 for t in source.color_ns if int(t) in source.depth_for)
+    if paired == 0:
+        raise InputError(f"{input_path}: the rgbd backend needs sensor depth, but none of its {len(source)} colour "
+                         f"frames has a depth image within {source.depth_max_dt_ns / 1e9:g} s; "
+                         f"use --backend vggt for RGB-only input")
+    if announce and paired < len(source):
+        print(f"replay: {len(source) - paired} of {len(source)} colour frames have no depth; they are tracked "
+              f"photometrically and listed in the diagnostics (geometry.colour_only_frames)", file=sys.stderr)
+
+
 def replay_metadata(config: PipelineConfig, options: ReplayOptions, input_path: Path, input_digest: str,
                     pipeline: Any, source: FrameSource) -> dict[str, str]:
     meta = {
@@ -167,6 +185,8 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     input_path, target = Path(input_path), Path(output_path)
     _check_target(target, input_path, options.force)
     source = open_source(input_path, options)
+    if pipeline is None and pipeline_factory is None:
+        check_backend_inputs(input_path, source, config, options.progress)
     apply_determinism(config)
     if pipeline is None:
         pipeline = (pipeline_factory or built_in_factory())(config)

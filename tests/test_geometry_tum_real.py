@@ -1,0 +1,60 @@
+"""Real hand-held Kinect data: TUM fr1/rpy (first 90 frames) converted and replayed with the defaults.
+
+Three depth images are taken out of the TUM lists, as the sensor drops them in the full sequence (29 of
+723): the converter keeps those colour frames colour-only, the replay tracks them and lists them in its
+diagnostics. Recorded on this fixture (issue 11): ATE SE3 0.044 m, RPE rotation 0.55 deg/frame; the bounds
+are about 2-3x that.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from data_schemas import topics as T
+from data_schemas.reader import McapFile
+from scenevggt.cli import main
+from scenevggt.eval.evaluate import EvalOptions, evaluate
+
+DROPPED = (30, 31, 89)  # depth.txt rows taken out: two in a row, and the very last frame's
+
+
+@pytest.fixture(scope="module")
+def rpy(tmp_path_factory, fixtures_dir):
+    src = fixtures_dir / "tum_fr1_rpy_first90"
+    d = tmp_path_factory.mktemp("rpy")
+    seq = d / "rgbd_dataset_freiburg1_rpy"
+    shutil.copytree(src, seq)
+    lines = (seq / "depth.txt").read_text().splitlines(keepends=True)
+    header = [line for line in lines if line.startswith("#")]
+    rows = [line for line in lines if not line.startswith("#")]
+    dropped_stamps = [float(rows[i].split()[0]) for i in DROPPED]
+    (seq / "depth.txt").write_text("".join(header + [r for i, r in enumerate(rows) if i not in DROPPED]))
+    rec, out = d / "rpy.mcap", d / "out.mcap"
+    assert main(["convert", "tum", str(seq), "-o", str(rec)]) == 0
+    assert main(["replay", str(rec), "-o", str(out), "--no-progress"]) == 0
+    return rec, out, dropped_stamps
+
+
+def test_defaults_replay_a_converted_tum_folder_with_missing_depth(rpy):
+    rec, out, dropped = rpy
+    diags = [m.message for m in McapFile(out).messages([T.DIAGNOSTICS])]
+    listed = [i for d in diags for i in d["geometry.colour_only_frames"]]
+    assert len(listed) == len(DROPPED)
+    colour_ns = [m.log_time_ns for m in McapFile(rec).messages([T.COLOR_IMAGE])]
+    for i, stamp in zip(listed, dropped):  # the colour frames whose depth was taken out, by their stamps
+        assert abs(colour_ns[i] / 1e9 - stamp) < 0.02
+    assert diags[-1]["geometry.odometry_failures"] == 0
+    poses = [m for m in McapFile(out).messages([T.POSE_RAW])]
+    assert len(poses) == 90
+
+
+def test_ate_on_real_kinect_data(rpy):
+    rec, out, _ = rpy
+    report, _, _ = evaluate(out, rec, EvalOptions(alignment="se3"))
+    assert report["pairs"] == 90
+    assert report["ate_rmse"] < 0.09, report["ate_rmse"]
+    assert report["rpe_rot_rmse_deg"] < 1.5, report["rpe_rot_rmse_deg"]
+    assert np.isfinite(report["ate_rot_rmse_deg"])
