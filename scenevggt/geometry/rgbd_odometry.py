@@ -1,7 +1,7 @@
 """Open3D RGB-D odometry between two frames, on the CPU, at a reduced working resolution.
 
-Registering every frame of a list against a slowly renewed anchor (not frame to frame) keeps the
-drift to one hop per anchor; the caller gives a good initial guess so large gaps still converge.
+The caller (`rgbd_tracker`) registers frames against a keyframe and gives a good initial guess, so
+large gaps still converge; a colour frame without depth is registered by photometric alignment alone.
 """
 
 from __future__ import annotations
