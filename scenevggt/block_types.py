@@ -7,7 +7,7 @@ and none of them imports another to reach a type.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
@@ -47,6 +47,9 @@ class ListPrediction:
     E_camera_world: world-to-camera extrinsics [S,4,4] relative to list frame 0 (E_0 = I).
     depth / depth_conf: [S,H,W] at colour resolution; NaN = no depth. metric: depth and translations
     are already in metres (no scale needed). track: query points [N,2] in frame-0 pixels -> tracks.
+    continuous: the poses of every list come from one track that outlives the lists (a keyframe keeps the
+    pose it had in the previous list), so the stream anchors the list on the keyframe's raw pose; a
+    smoothed anchor would add its smoothing residual as drift at every block.
     """
 
     E_camera_world: np.ndarray
@@ -56,6 +59,7 @@ class ListPrediction:
     metric: bool
     track: Callable[[np.ndarray], TrackResult]
     timings: dict[str, float]
+    continuous: bool = False
 
 
 @dataclass
@@ -78,4 +82,4 @@ class BlockResult:
     objects: list[ObjectState] = field(default_factory=list)
     events: list[ChangeEvent] = field(default_factory=list)
     seats: list[SeatAnswer] = field(default_factory=list)
-    diagnostics: dict[str, float] = field(default_factory=dict)  # timings / memory: not deterministic
+    diagnostics: dict[str, Any] = field(default_factory=dict)  # timings / memory (floats), frame lists: not deterministic

@@ -70,11 +70,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.backend == "vggt" and not args.weights:
         raise ConfigError("--backend vggt needs --weights PATH (the VGGT-1B checkpoint; the demo downloads nothing)")
-    # The rgbd backend cannot yet track a colour frame without depth, so the demo leaves those frames out of
-    # the rendered input (as `convert tum --drop-unpaired`); drop this once the backend tracks them.
     synth = SynthConfig(seed=args.seed, frames=args.frames, width=args.width, height=args.height,
-                        phone_depth=args.phone_depth, sensor=args.sensor, masks=args.masks,
-                        drop_unpaired=args.backend == "rgbd")
+                        phone_depth=args.phone_depth, sensor=args.sensor, masks=args.masks)
     config = PipelineConfig(geometry=GeometryConfig(backend=args.backend, weights=args.weights),
                             semantics=SemanticsConfig(segmenter=args.segmenter), threads=args.threads,
                             device=_device(args))
