@@ -1,15 +1,20 @@
 """Semantic targets on the synthetic scene, through the real pipeline (FrameSource -> build_pipeline).
 
-    python benchmarks/semantics_synthetic.py [--input S.mcap | --frames 300] [--backend rgbd] [--oracle]
+    python benchmarks/semantics_synthetic.py [--input S.mcap | --frames 300] [--sizes 320x240,640x480]
+        [--seeds 0,1,2] [--backend rgbd] [--oracle] [--mask-bleed PX] [--depth-noise S]
 
-Prints: ID switches of static objects, how the GT changes were handled (blocks from "old place back in
-view" to REMOVED), free-seat agreement over blocks with a seat in view, the share of a block's time
-spent in the semantic stage, and the mean time per semantic sub-stage (diagnostics).
+Per run (one rendered scene per seed and size): ID switches of static objects, false removals (a
+"removed" event for an object that never changed), the latency of each scripted change (blocks from
+"old place back in view" to the old id REMOVED), free-seat agreement over blocks with a chair in view,
+and the share of block time spent in the semantic stage. `--mask-bleed` dilates the recorded masks by
+that many pixels (at 320x240; scaled with the width) so their edges carry background depth, as a real
+segmenter's do. Prints a table and writes benchmarks/results/semantics_synthetic.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import tempfile
@@ -20,69 +25,143 @@ import numpy as np
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--input", help="a synthetic recording (default: render one)")
-    p.add_argument("--frames", type=int, default=300)
-    p.add_argument("--width", type=int, default=640)
-    p.add_argument("--height", type=int, default=480)
-    p.add_argument("--backend", default="rgbd")
-    p.add_argument("--oracle", action="store_true", help="GT geometry instead of the backend (semantics alone)")
-    p.add_argument("--block-size", type=int, default=None)
-    p.add_argument("--keyframes", type=int, default=None)
-    args = p.parse_args(argv)
+class BleedingSegmenter:
+    """The recording's masks, dilated: their border pixels hold the depth of whatever lies behind."""
 
+    name = "recorded+bleed"
+
+    def __init__(self, inner, bleed_px_at_320: float) -> None:
+        self.inner, self.bleed = inner, bleed_px_at_320
+
+    def segment(self, frame):
+        import cv2
+
+        from scenevggt.semantics.masks import InstanceMask
+
+        px = int(round(self.bleed * frame.rgb.shape[1] / 320))
+        out = self.inner.segment(frame)
+        if px <= 0:
+            return out
+        kernel = np.ones((2 * px + 1, 2 * px + 1), np.uint8)
+        return [InstanceMask(cv2.dilate(m.mask.astype(np.uint8), kernel).astype(bool), m.class_name, m.score)
+                for m in out]
+
+
+def run_one(path: str, args) -> dict:
     from scenevggt.config import PipelineConfig
     from scenevggt.pipeline.factory import build_pipeline
     from scenevggt.semantics.config import SemanticsConfig
+    from scenevggt.semantics.recorded import RecordedSegmenter
     from scenevggt.semantics.scoring import score_pipeline_on_recording
+    from scenevggt.semantics.stage import SemanticStage
 
-    path = args.input
-    tmp = None
-    if path is None:
-        from converters.synthetic.config import SynthConfig
-        from converters.synthetic.write_mcap import generate_synthetic_mcap
-
-        tmp = tempfile.TemporaryDirectory()
-        path = os.path.join(tmp.name, "synthetic.mcap")
-        generate_synthetic_mcap(path, SynthConfig(frames=args.frames, width=args.width, height=args.height))
     config = PipelineConfig(semantics=SemanticsConfig(segmenter="recorded"))
     config.geometry.backend = args.backend
     if args.block_size:
         config.geometry.block_size = args.block_size
     if args.keyframes:
         config.geometry.keyframes = args.keyframes
+    segmenter = BleedingSegmenter(RecordedSegmenter(), args.mask_bleed) if args.mask_bleed > 0 else None
     if args.oracle:
         from scenevggt.semantics.oracle_pipeline import OraclePipeline
 
         pipeline = OraclePipeline(config)
+        if segmenter is not None:
+            pipeline.stage = SemanticStage(config.semantics, config.seed, segmenter)
     else:
-        pipeline = build_pipeline(config)
+        stage = SemanticStage(config.semantics, config.seed, segmenter) if segmenter is not None else None
+        pipeline = build_pipeline(config) if stage is None else _pipeline_with(config, stage)
     t0 = time.perf_counter()
-    score, diags = score_pipeline_on_recording(path, pipeline, progress=True)
+    score, diags = score_pipeline_on_recording(path, pipeline, progress=args.progress)
     wall = time.perf_counter() - t0
-    print(f"input {path}: {len(diags)} blocks in {wall:.1f} s ({'oracle geometry' if args.oracle else args.backend})")
-    print(f"ID switches of static objects: {len(score.id_switches)} {score.id_switches or ''}; merges: "
-          f"{len(score.merges)}")
-    for c in score.changes:
-        print(f"GT {c.kind} of object {c.gt_object_id}: old ids {sorted(c.old_output_ids)}, place back in view at "
-              f"block {c.back_in_view_block}, REMOVED at block {c.removed_block} "
-              f"(delay {c.removal_delay_blocks} blocks); new ids {sorted(c.new_output_ids)} alive={c.new_alive_at_end}")
-    print(f"free-seat answers equal GT in {score.seat_blocks_agreeing}/{score.seat_blocks} blocks with a seat in view "
-          f"({100 * score.seat_agreement:.1f} %); failed blocks {score.seat_blocks_failed}")
-    keys = sorted({k for d in diags for k in d if k.startswith("semantics.") and k.endswith("_s")})
-    if diags and "block.total_s" in diags[0]:
-        total = np.array([d["block.total_s"] for d in diags])
-        sem = np.array([d.get("semantics.stage_s", 0.0) for d in diags])
-        print(f"block time mean {total.mean():.3f} s; semantic stage mean {sem.mean():.3f} s = "
-              f"{100 * sem.sum() / total.sum():.1f} % of block time")
-    for k in keys:
-        print(f"  {k:32s} mean {np.mean([d.get(k, 0.0) for d in diags]):.4f} s")
-    pts = [d.get("semantics.memory_points", 0.0) for d in diags]
-    print(f"object memory: max {max(pts):.0f} points held, {max(d.get('semantics.objects', 0) for d in diags):.0f} "
-          f"objects")
-    if tmp is not None:
-        tmp.cleanup()
+    total = sum(d.get("block.total_s", 0.0) for d in diags)
+    sem = sum(d.get("semantics.stage_s", 0.0) for d in diags)
+    changes = [{"kind": c.kind, "gt": c.gt_object_id, "old_ids": sorted(c.old_output_ids),
+                "back_in_view_block": c.back_in_view_block, "removed_block": c.removed_block,
+                "latency_blocks": c.removal_delay_blocks, "new_ids": sorted(c.new_output_ids),
+                "new_alive_at_end": c.new_alive_at_end} for c in score.changes]
+    return {"blocks": len(diags), "wall_s": wall,
+            "id_switches_static": len(score.id_switches),
+            "id_switches": {str(k): sorted(v) for k, v in score.id_switches.items()},
+            "merges": len(score.merges), "false_removals": len(score.false_removals),
+            "false_removal_detail": score.false_removals, "changes": changes,
+            "seat_blocks": score.seat_blocks, "seat_agreement": score.seat_agreement,
+            "seat_blocks_failed": score.seat_blocks_failed,
+            "semantic_share": sem / total if total else None,
+            "objects_max": max((d.get("semantics.objects", 0) for d in diags), default=0)}
+
+
+def _pipeline_with(config, stage):
+    from scenevggt.pipeline.scenevggt_pipeline import SceneVGGTPipeline
+
+    return SceneVGGTPipeline(config, semantic_stage=stage)
+
+
+def _latency(changes: list[dict]) -> str:
+    return ",".join(f"{c['kind'][:3]}={'-' if c['latency_blocks'] is None else c['latency_blocks']}" for c in changes)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--input", help="a synthetic recording (default: render one per seed and size)")
+    p.add_argument("--frames", type=int, default=300)
+    p.add_argument("--sizes", default="320x240,640x480")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--depth-noise", type=float, default=None, help="relative depth noise of the rendered scene")
+    p.add_argument("--mask-bleed", type=float, default=0.0, help="dilate masks by this many px (at 320 wide)")
+    p.add_argument("--backend", default="rgbd")
+    p.add_argument("--oracle", action="store_true", help="GT geometry instead of the backend (semantics alone)")
+    p.add_argument("--block-size", type=int, default=None)
+    p.add_argument("--keyframes", type=int, default=None)
+    p.add_argument("--label", default="", help="tag stored with the results (e.g. before / after)")
+    p.add_argument("--progress", action="store_true")
+    p.add_argument("--json", default=os.path.join(os.path.dirname(__file__), "results", "semantics_synthetic.json"))
+    args = p.parse_args(argv)
+
+    runs = []
+    if args.input:
+        runs.append(({"input": args.input}, args.input, None))
+    else:
+        for size in args.sizes.split(","):
+            w, h = (int(v) for v in size.lower().split("x"))
+            for seed in (int(s) for s in args.seeds.split(",")):
+                runs.append(({"size": f"{w}x{h}", "seed": seed}, None, (w, h, seed)))
+    rows = []
+    print(f"{'run':18s} {'blocks':>6s} {'idsw':>5s} {'merge':>5s} {'falserm':>7s} {'latency':>14s} "
+          f"{'seats':>10s} {'sem%':>6s}", flush=True)
+    for key, path, spec in runs:
+        tmp = None
+        if path is None:
+            from converters.synthetic.config import SynthConfig
+            from converters.synthetic.write_mcap import generate_synthetic_mcap
+
+            w, h, seed = spec
+            tmp = tempfile.TemporaryDirectory()
+            path = os.path.join(tmp.name, "synthetic.mcap")
+            generate_synthetic_mcap(path, SynthConfig(seed=seed, frames=args.frames, width=w, height=h,
+                                                      depth_noise=args.depth_noise))
+        r = {**key, **run_one(path, args)}
+        rows.append(r)
+        name = key.get("input") or f"{key['size']} s{key['seed']}"
+        share = "-" if r["semantic_share"] is None else f"{100 * r['semantic_share']:.1f}"
+        print(f"{name:18s} {r['blocks']:6d} {r['id_switches_static']:5d} {r['merges']:5d} {r['false_removals']:7d} "
+              f"{_latency(r['changes']):>14s} {100 * r['seat_agreement']:5.1f}%/{r['seat_blocks']:<3d} "
+              f"{share:>6s}", flush=True)
+        if tmp is not None:
+            tmp.cleanup()
+    lat = [c["latency_blocks"] for r in rows for c in r["changes"]]
+    print(f"total: ID switches {sum(r['id_switches_static'] for r in rows)}, false removals "
+          f"{sum(r['false_removals'] for r in rows)}, changes within 2 blocks "
+          f"{sum(1 for v in lat if v is not None and 0 <= v <= 2)}/{len(lat)}, seat agreement mean "
+          f"{100 * np.mean([r['seat_agreement'] for r in rows]):.1f}%")
+    os.makedirs(os.path.dirname(args.json), exist_ok=True)
+    out = {"label": args.label, "frames": args.frames, "backend": args.backend, "oracle": args.oracle,
+           "mask_bleed": args.mask_bleed, "depth_noise": args.depth_noise, "runs": rows}
+    tmp_json = args.json + ".tmp"
+    with open(tmp_json, "w") as f:
+        json.dump(out, f, indent=1, default=lambda o: o.tolist() if hasattr(o, "tolist") else str(o))
+    os.replace(tmp_json, args.json)
+    print(f"wrote {args.json}")
     return 0
 
 

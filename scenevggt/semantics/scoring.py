@@ -134,6 +134,7 @@ class SyntheticScore:
     seat_blocks: int
     seat_blocks_agreeing: int
     seat_blocks_failed: list[int] = field(default_factory=list)
+    false_removals: list[tuple[int, int, int]] = field(default_factory=list)  # (block, output id, GT id)
 
     @property
     def seat_agreement(self) -> float:
@@ -179,6 +180,7 @@ class SyntheticScorer:
         self.block_objects: list[list[ObjectState]] = []
         self.seat_checks: list[tuple[list[SeatAnswer], list[SeatAnswer], set[int]]] = []
         self.seat_blocks_checked: list[int] = []
+        self.removal_events: list[tuple[int, int]] = []  # (block, output id) of every "removed" event
 
     def add_block(self, out: BlockOutput, gt_frames: list[GroundTruthFrame]) -> None:
         for f, ids in zip(gt_frames, out.instance_ids):
@@ -190,6 +192,7 @@ class SyntheticScorer:
                     and any(_in_view(place, f) for f in gt_frames if f.timestamp_ns >= e.timestamp_ns)):
                 self.back_in_view[i] = out.block_index
         self.block_objects.append((out.block_index, out.frame_ts[-1], out.objects))
+        self.removal_events += [(out.block_index, e.object_id) for e in out.events if e.kind == "removed"]
         last = gt_frames[-1]
         seat_at = {st.seat_id: st.position for st in last.seats}
         visible = {o.object_id for o in last.objects if o.class_name == self.chair_class and o.state == "RECENT"
@@ -219,8 +222,11 @@ class SyntheticScorer:
         one_to_one = {o: next(iter(g)) for o, g in links.gts_of.items() if len(g) == 1}
         agree = [seat_block_agrees(ours, gt, vis, one_to_one) for ours, gt, vis in self.seat_checks]
         failed = [b for b, ok in zip(self.seat_blocks_checked, agree) if not ok]
+        # a "removed" event for an id whose only GT object never changed (a static chair, the table)
+        false = [(b, o, next(iter(links.gts_of[o]))) for b, o in self.removal_events
+                 if len(links.gts_of.get(o, ())) == 1 and next(iter(links.gts_of[o])) not in changed]
         return SyntheticScore(links.id_switches(static), links.merges(), changes, len(self.seat_checks), sum(agree),
-                              failed)
+                              failed, false)
 
 
 def ground_truth_channels(path) -> tuple[dict[int, list[ObjectState]], dict[int, list[SeatAnswer]], list]:
