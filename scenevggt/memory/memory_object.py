@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .robust_box import robust_box
+
 RECENT, RETAINED, REMOVED = "RECENT", "RETAINED", "REMOVED"
 
 
@@ -42,11 +44,9 @@ class MemoryObject:
         return np.median(self.points, axis=0)
 
     def box(self, quantile: float) -> tuple[np.ndarray, np.ndarray]:
-        """Axis-aligned box over the [q, 1-q] quantiles: a few bled-in background points do not inflate it."""
+        """Axis-aligned box over the [q, 1-q] quantiles of the inlier points: bled-in background points and
+        strays from a pose error do not inflate it."""
         if len(self.points) == 0:
             p = self.position
             return p, p
-        if quantile <= 0:
-            return self.points.min(axis=0), self.points.max(axis=0)
-        lo, hi = np.quantile(self.points, [quantile, 1.0 - quantile], axis=0)
-        return lo, hi
+        return robust_box(self.points, quantile)

@@ -40,6 +40,12 @@ class SemanticsConfig:
 
     # --- 3D instances and objects ---
     min_depth_conf: float = 0.0  # pixels with depth_conf below this are not lifted (invalid depth never is)
+    # ours (issue 12): mask edges carry background depth; lifting drops pixels at depth jumps larger than
+    # this share of the depth, then keeps the depths within max(lift_layer_floor_m, k x robust sigma) of the
+    # mask's median depth. 0 disables either cut (the paper lifts every pixel).
+    lift_edge_jump_rel: float = 0.1
+    lift_layer_mad_k: float = 3.0
+    lift_layer_floor_m: float = 0.15
     max_points_per_frame_instance: int = 3000  # subsample lifted pixels of one mask in one frame
     max_points_per_object: int = 4096  # the object's point set cap (bounded host memory)
     max_median_history: int = 64  # per-frame median points kept per object for re-identification

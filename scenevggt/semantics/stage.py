@@ -18,6 +18,7 @@ from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
+from scenevggt.memory.robust_box import robust_box
 from scenevggt.pipeline.block import BlockGeometry
 
 from .config import SemanticsConfig
@@ -187,7 +188,7 @@ class SemanticStage:
                 conf = block.depth_conf[s] if block.depth_conf is not None else None
                 p = lift_mask(masks[s][m].mask, block.depth[s], conf, block.intrinsics[s],
                               block.T_world_camera_raw[s], c.min_depth_conf, c.max_points_per_frame_instance,
-                              masks[s][m].bbox)
+                              masks[s][m].bbox, c.lift_edge_jump_rel, c.lift_layer_mad_k, c.lift_layer_floor_m)
                 if len(p) == 0:
                     continue
                 pts.append(p)
@@ -219,7 +220,7 @@ class SemanticStage:
         cands, targets = [], []
         for i in fresh:
             lf = lifted[i]
-            lo, hi = (np.quantile(lf.points, [q, 1 - q], axis=0) if q > 0 else (lf.points.min(0), lf.points.max(0)))
+            lo, hi = robust_box(lf.points, q)
             cands.append(ReidCandidate(tracking.tracklets[i].class_name, lf.medians, lo, hi))
         for obj in self.memory.live():
             if obj.object_id in claimed:
@@ -343,7 +344,8 @@ class SemanticStage:
                 continue
             conf = block.depth_conf[s] if block.depth_conf is not None else None
             out.append(lift_mask(m.mask, block.depth[s], conf, block.intrinsics[s], block.T_world_camera_raw[s],
-                                 c.min_depth_conf, c.max_points_per_frame_instance, m.bbox))
+                                 c.min_depth_conf, c.max_points_per_frame_instance, m.bbox, c.lift_edge_jump_rel,
+                                 c.lift_layer_mad_k, c.lift_layer_floor_m))
         return out
 
     def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
