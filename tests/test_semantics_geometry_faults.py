@@ -60,30 +60,33 @@ def test_a_mask_edge_never_widens_a_chair(size):
     assert chair_state.position[2] == pytest.approx(3.1, abs=0.15)  # mostly its back (z 3.19) is seen
 
 
-def test_moved_bag_behind_a_bleeding_mask_is_a_new_object_and_the_old_seat_frees():
-    """The bag moves from chair A to chair B (in front of A on the line of sight). Its new mask bleeds onto
-    the wall behind, so its raw box reaches back over A. It must become a new object; once A is seen
-    empty, the old bag is removed and paired as moved, and chair A is free."""
+def test_moved_bag_with_a_bleeding_mask_is_a_new_object_and_the_old_seat_frees():
+    """The bag moves from chair A to chair B while the camera looks away; it is next seen from the right,
+    A's seat hidden. Its mask bleeds onto the wall behind, so its raw points reach back past A (towards
+    the old bag's stored place). It must become a new object at once (not wait, untracked, as "maybe the
+    old bag"); once A is seen empty, the old bag is removed and paired as moved, and chair A is free."""
     K = intrinsics(320, 240)
-    A, B = chair(1, 0.0, 4.4), chair(2, 0.0, 3.0)
+    A, B = chair(1, -0.6, 3.5), chair(2, 0.6, 3.5)
     y_bag = FLOOR_Y - 0.45 - 0.15
-    bag_at = lambda z: block_thing("backpack", 5, (0.0, y_bag, z - 0.05), (0.3, 0.3, 0.2))  # noqa: E731
-    side = look_at((1.6, -0.2, 1.2), (0.0, FLOOR_Y - 0.5, 4.2))  # sees A beside B
-    front = look_at((0.0, 0.0, 0.0), (0.0, FLOOR_Y - 0.5, 3.0))  # A hidden behind B's back
-    before, after = [A, B, bag_at(4.4)], [A, B, bag_at(3.0)]
+    bag_at = lambda x: block_thing("backpack", 5, (x, y_bag, 3.45), (0.3, 0.3, 0.2))  # noqa: E731
+    front = look_at((0.0, 0.0, 0.0), (0.0, 0.7, 3.5))  # both chairs
+    right = look_at((2.5, -0.2, 1.5), (1.2, 0.7, 4.4))  # B whole, A at the left edge, its seat behind B
+    before, after = [A, B, bag_at(-0.6)], [A, B, bag_at(0.6)]
     mk = lambda things, T: (lambda i, j: frame(i, things, T, K, bleed_px=2))  # noqa: E731
-    r = run([mk(before, side), mk(before, side), mk(before, AWAY), mk(after, front), mk(after, front),
-             mk(after, side), mk(after, side), mk(after, side)])
-    old_bag = id_at(r[1], K, side, (0.0, y_bag, 4.35))
-    new_bag = id_at(r[4], K, front, (0.0, y_bag, 2.95))
-    chair_a = id_at(r[1], K, side, (0.0, FLOOR_Y - 0.3, 4.2))
-    assert old_bag and new_bag and chair_a
-    assert new_bag != old_bag  # a new instance at another seat is a new object ...
+    r = run([mk(before, front), mk(before, front), mk(before, AWAY), mk(after, right), mk(after, right),
+             mk(after, front), mk(after, front), mk(after, front)])
+    old_bag = id_at(r[1], K, front, (-0.6, y_bag, 3.36))
+    chair_a = id_at(r[1], K, front, (-0.6, 0.35, 3.685))  # its back, above the bag
+    new_bag = id_at(r[4], K, right, (0.6, y_bag, 3.36))
+    assert old_bag and chair_a and obj(r[1], chair_a).class_name == "chair"
+    assert new_bag and new_bag != old_bag  # a new instance at another seat is a new object, in its 1st list
     events = [e for res in r for e in res.events]
     assert any(e.kind == "moved" and e.object_id == old_bag for e in events)  # ... and the old one moved
     assert obj(r[-1], old_bag).state == "REMOVED" and obj(r[-1], new_bag).state == "RECENT"
     seats = {s.seat_id: s.status for s in r[-1].seats}
     assert seats.get(chair_a) == "free", seats  # no stale bag on chair A
+    new_box = np.subtract(obj(r[4], new_bag).box_max, obj(r[4], new_bag).box_min)
+    assert new_box.max() < 0.6, new_box  # a 0.3 m bag, not a box reaching the wall
 
 
 def _flicker(things, T_true, K, T_reported):

@@ -1,7 +1,14 @@
 """Per-block state update of the objects not observed in the block (paper, Change detection, Alg. 1).
 
 tau_area is the visible projected area as a fraction of the image; objects whose visible projection is
-smaller than `min_missable_pixels` are never penalised (a segmenter drops masks that small).
+smaller than max(`min_missable_pixels`, `min_missable_fraction` of the image) are never penalised (a
+segmenter drops masks that small), so the rule means the same at 160x120 as at 640x480.
+
+Decisions survive pose error (issue 12): the depth tolerance grows with distance and with the block's
+pose uncertainty; a same-class mask counts as seeing the object when it covers its projection up to a
+pixel radius that the pose uncertainty implies; a miss needs the visible part to be at least
+`min_absence_share` of the in-view (expected) points; and one block can take at most `max_block_decay`
+of confidence, so a single block of misses never removes an object that was seen with confidence 1.
 
 An object observed in the block is RECENT with c = 1 (the stage does that when it adds the observation).
 Every other object is projected into the block's cameras: out of view in all of them -> RETAINED, no
@@ -13,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from data_schemas.records import CameraIntrinsics, ChangeEvent
@@ -47,16 +55,47 @@ class DecayRules:
     moved_radius_m: float = 5.0
     min_moved_distance_m: float = 0.3
     min_missable_pixels: int = 0  # a visible projection smaller than this is no evidence of absence
+    min_missable_fraction: float = 0.0  # ... nor one smaller than this share of the image
+    depth_tolerance_per_m: float = 0.0  # the depth tolerance grows by this per metre of depth
+    pose_sigma_m: float = 0.0  # the block's pose uncertainty: added to the depth tolerance ...
+    pose_sigma_deg: float = 0.0  # ... and, with the translation, turned into a pixel radius for the mask test
+    min_absence_share: float = 0.0  # a miss needs visible / in-view points >= this (evidence over the area)
+    max_block_decay: float = 1.0  # confidence one block can take away at most
+
+    def pixel_radius(self, fx: float, depth_m: float) -> int:
+        """How far (px) the pose uncertainty can move an object's projection at this depth."""
+        if not np.isfinite(depth_m) or depth_m <= 0:
+            depth_m = 1.0
+        r = fx * (np.tan(np.radians(self.pose_sigma_deg)) + self.pose_sigma_m / depth_m)
+        return int(np.ceil(max(0.0, r)))
 
 
-def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.ndarray, overlap: float) -> bool:
-    """A same-class mask (even an untracked one) covers enough of the object's visible projection."""
+def _class_mask(view: FrameView, class_name: str, radius_px: int, cache: dict) -> np.ndarray | None:
+    """Pixels within `radius_px` of a mask of this class in this view (cached per view, class and radius)."""
+    key = (view.timestamp_ns, id(view.labels), class_name, radius_px)
+    if key not in cache:
+        same = np.array([False] + [c == class_name for c in view.label_classes])  # label 0 = background
+        if not same.any():
+            cache[key] = None
+        else:
+            img = same[view.labels]
+            if radius_px > 0:
+                k = np.ones((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)
+                img = cv2.dilate(img.astype(np.uint8), k).astype(bool)
+            cache[key] = img
+    return cache[key]
+
+
+def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.ndarray, overlap: float,
+                      radius_px: int = 0, cache: dict | None = None) -> bool:
+    """A same-class mask (even an untracked one) covers enough of the object's visible projection, up to
+    `radius_px` (the projection's uncertainty under pose error)."""
     if view.labels is None or view.label_classes is None or len(u) == 0:
         return False
-    lab = view.labels[v, u]
-    same = np.array([c == obj.class_name for c in view.label_classes] + [False])  # index -1 -> background
-    hits = same[np.where(lab > 0, lab - 1, len(view.label_classes))]
-    return float(hits.mean()) >= overlap
+    img = _class_mask(view, obj.class_name, radius_px, {} if cache is None else cache)
+    if img is None:
+        return False
+    return float(img[v, u].mean()) >= overlap
 
 
 @dataclass
@@ -68,21 +107,25 @@ class BlockCheck:
     seen_untracked_ns: list[int] | None = None  # frames where an untracked same-class mask covered it
 
 
-def check_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules) -> BlockCheck:
+def check_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules, cache: dict | None = None) -> BlockCheck:
     out = BlockCheck(seen_untracked_ns=[])
+    cache = {} if cache is None else cache
     for view in views:
-        vis = object_visibility(obj.points, view.T_world_camera, view.intrinsics, view.depth, rules.depth_tolerance_m)
+        vis = object_visibility(obj.points, view.T_world_camera, view.intrinsics, view.depth,
+                                rules.depth_tolerance_m + rules.pose_sigma_m, rules.depth_tolerance_per_m)
         if vis.in_view == 0:
             continue
         out.in_view = True
+        radius = rules.pixel_radius(view.intrinsics.fx, vis.median_depth)
         if rules.untracked_counts_as_detection and _detected_by_mask(obj, view, vis.visible_u, vis.visible_v,
-                                                                     rules.association_overlap):
+                                                                     rules.association_overlap, radius, cache):
             out.seen_untracked_ns.append(view.timestamp_ns)
             continue
-        if vis.f_vis <= rules.tau_vis or (rules.tau_area > 0 and vis.area_fraction <= rules.tau_area):
-            continue  # occluded (depth test fails) or a sliver at the border: no penalty
-        if rules.min_missable_pixels > 0 and (vis.visible < rules.min_missable_pixels
-                                              or vis.visible_pixels < rules.min_missable_pixels):
+        if vis.f_vis <= rules.tau_vis or vis.f_vis < rules.min_absence_share or (
+                rules.tau_area > 0 and vis.area_fraction <= rules.tau_area):
+            continue  # mostly occluded (depth test fails) or a sliver at the border: no evidence of absence
+        floor_px = max(rules.min_missable_pixels, rules.min_missable_fraction * vis.image_pixels)
+        if floor_px > 0 and vis.visible_pixels < floor_px:
             continue  # too small to have been segmented: not seeing it says nothing
         out.misses += 1
     if rules.decay_unit == "block":
@@ -97,11 +140,12 @@ def update_unobserved(memory: ObjectMemory, observed: set[int], views: list[Fram
     An object that only an untracked detection covered (a mask that got no id, e.g. because the object
     entered the view after the list's first frame) counts as seen: RECENT, c = 1, last seen then."""
     events: list[ChangeEvent] = []
+    cache: dict = {}
     for obj in memory.live():
         if obj.object_id in observed or obj.state == REMOVED:
             continue
         was = obj.state
-        check = check_block(obj, views, rules)
+        check = check_block(obj, views, rules, cache)
         pos = tuple(float(x) for x in obj.position)
         if check.seen_untracked_ns:
             obj.state, obj.confidence = RECENT, 1.0
@@ -111,7 +155,7 @@ def update_unobserved(memory: ObjectMemory, observed: set[int], views: list[Fram
                                           pos, "seen by an untracked detection"))
             continue
         if check.misses and rules.eta > 0:
-            obj.confidence = max(0.0, obj.confidence - rules.eta * check.misses)
+            obj.confidence = max(0.0, obj.confidence - min(rules.eta * check.misses, rules.max_block_decay))
         if obj.confidence <= rules.removed_epsilon:
             obj.state, obj.confidence, obj.removed_ns = REMOVED, 0.0, now_ns
             events.append(ChangeEvent(now_ns, obj.object_id, obj.class_name, "removed", pos,

@@ -17,6 +17,7 @@ class Visibility:
     visible_u: np.ndarray  # int pixel columns of the visible points
     visible_v: np.ndarray  # int pixel rows
     image_pixels: int = 0  # width x height of the camera tested
+    median_depth: float = float("nan")  # camera depth of the in-view points (the pixel tolerance follows it)
 
     @property
     def f_vis(self) -> float:
@@ -36,8 +37,11 @@ class Visibility:
 
 
 def object_visibility(points: np.ndarray, T_world_camera: np.ndarray, intrinsics: CameraIntrinsics,
-                      depth: np.ndarray, delta: float) -> Visibility:
-    """Project world points into one camera and test them against its observed depth (NaN = no observation)."""
+                      depth: np.ndarray, delta: float, delta_per_m: float = 0.0) -> Visibility:
+    """Project world points into one camera and test them against its observed depth (NaN = no observation).
+
+    The depth tolerance is `delta + delta_per_m * z`: depth noise and the depth error a pose error causes
+    both grow with distance, so a fixed millimetre calls a far object occluded by its own surface."""
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
     if len(pts) == 0:
         empty = np.zeros(0, dtype=np.int64)
@@ -55,5 +59,6 @@ def object_visibility(points: np.ndarray, T_world_camera: np.ndarray, intrinsics
     ui, vi, z = ui[inside], vi[inside], z[inside]
     z_obs = depth[vi, ui].astype(np.float64)
     with np.errstate(invalid="ignore"):
-        vis = z <= z_obs + delta  # NaN observed depth: cannot confirm, not visible
-    return Visibility(len(pts), int(inside.sum()), int(vis.sum()), ui[vis], vi[vis], int(h * w))
+        vis = z <= z_obs + delta + delta_per_m * z  # NaN observed depth: cannot confirm, not visible
+    median_z = float(np.median(z)) if len(z) else float("nan")
+    return Visibility(len(pts), int(inside.sum()), int(vis.sum()), ui[vis], vi[vis], int(h * w), median_z)

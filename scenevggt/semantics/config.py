@@ -78,9 +78,20 @@ class SemanticsConfig:
     depth_tolerance_m: float = 0.001  # delta of z_proj <= z_obs + delta (paper: 1 mm)
     tau_vis: float = 0.0  # decay only if f_vis > tau_vis (paper 0; authors 0.5)
     tau_area: float = 0.0  # skip decay when the visible projection covers <= this fraction of the image
-    # ours: an object whose visible projection covers fewer pixels than this cannot be "missed" — the
-    # segmenter's masks that small are dropped (min_mask_pixels, erosion), so not seeing one is no evidence
-    min_missable_pixels: int = 60
+    # ours: an object whose visible projection covers less than this share of the image (and never fewer
+    # than min_mask_pixels) cannot be "missed" — the segmenter drops masks that small, so not seeing one is
+    # no evidence. A share, not a pixel count, so 160x120 and 640x480 decide alike (issue 12; was 60 px).
+    min_missable_fraction: float = 0.0003
+    # ours (issue 12): tolerances for pose error. The depth test allows depth_tolerance_m + pose sigma +
+    # depth_tolerance_per_m x z; a same-class mask within the pixel radius the pose sigma implies counts as
+    # seeing the object. The block's sigma = these floors + how far its raw poses sit from the smoothed ones.
+    depth_tolerance_per_m: float = 0.01
+    pose_sigma_m: float = 0.02
+    pose_sigma_deg: float = 0.5
+    # ours (issue 12): absence needs the visible part to be this share of the in-view points, and one block
+    # takes at most max_block_decay of confidence (one block of misses never removes a confidently seen object)
+    min_absence_share: float = 0.4
+    max_block_decay: float = 0.5
     untracked_counts_as_detection: bool = True  # an "untracked" same-class mask over the object's projection
     association_overlap: float = 0.25  # ... covering this fraction of its visible points counts as seeing it
     removed_epsilon: float = 1e-5  # c <= this is REMOVED (authors)
@@ -114,5 +125,10 @@ class SemanticsConfig:
         check(self.max_points_per_object >= 16, "max_points_per_object must be >= 16")
         check(self.max_objects >= 1, "max_objects must be >= 1")
         check(0.0 <= self.box_quantile < 0.5, "box_quantile must be in [0, 0.5)")
+        check(0.0 <= self.min_missable_fraction < 1.0, "min_missable_fraction must be in [0, 1)")
+        check(0.0 <= self.min_absence_share <= 1.0, "min_absence_share must be in [0, 1]")
+        check(0.0 < self.max_block_decay <= 1.0, "max_block_decay must be in (0, 1]")
+        check(self.pose_sigma_m >= 0 and self.pose_sigma_deg >= 0 and self.depth_tolerance_per_m >= 0,
+              "pose_sigma_m, pose_sigma_deg and depth_tolerance_per_m must be >= 0")
         check(self.world_up is None or len(self.world_up) == 3, "world_up must be three numbers")
         return self

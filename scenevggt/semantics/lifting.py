@@ -61,7 +61,7 @@ def lift_mask(mask: np.ndarray, depth: np.ndarray, depth_conf: np.ndarray | None
         edges = depth_edges(depth[gy0:gy1, gx0:gx1].astype(np.float32), edge_jump_rel)
         edges = edges[y0 - gy0:y0 - gy0 + (y1 - y0), x0 - gx0:x0 - gx0 + (x1 - x0)]
         off_edge = valid & ~edges
-        if off_edge.sum() >= max(3, valid.sum() // 4):  # a thin mask that is all edge keeps its pixels
+        if off_edge.sum() >= max(3, valid.sum() // 2):  # a small or thin mask, mostly edge, keeps its pixels
             valid = off_edge
     v, u = np.nonzero(valid)
     if layer_mad_k > 0 and len(u):

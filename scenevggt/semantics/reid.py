@@ -70,6 +70,10 @@ class ReidTarget:
     medians: np.ndarray
     box_min: np.ndarray
     box_max: np.ndarray
+    # the memory has evidence it is gone from its place (missed since last seen, or REMOVED): then only
+    # the Chamfer test (same place) may bring it back; box overlap would let a big or bled box at another
+    # seat swallow it, and its "moved" or "removed" event would never be sent
+    missed: bool = False
 
 
 @dataclass
@@ -85,13 +89,14 @@ class ReidParams:
 def match_score(c: ReidCandidate, t: ReidTarget, params: ReidParams) -> tuple[bool, float, float]:
     """(matches, chamfer distance, box overlap); different classes never match.
 
-    The overlap reported is the IoU, or the containment when only that passed its threshold."""
+    The overlap reported is the IoU, or the containment when only that passed its threshold. A target the
+    memory saw missing matches by Chamfer distance only (see ReidTarget.missed)."""
     if c.class_name != t.class_name:
         return False, float("inf"), 0.0
     d = chamfer_distance(c.medians, t.medians, params.chamfer_mode)
     ok = d <= params.chamfer_threshold_m
     overlap = 0.0
-    if params.use_iou:
+    if params.use_iou and not t.missed:
         overlap = box_iou(c.box_min, c.box_max, t.box_min, t.box_max)
         ok = ok or overlap >= params.iou_threshold
         if not ok and params.containment_threshold is not None:

@@ -10,7 +10,7 @@ states, and answer the ego-centric questions. No I/O: results are returned, the 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -56,6 +56,11 @@ class _Lifted:
     whole: bool = True  # seen at least once not cut by the image border (or too big to fit anyway)
 
 
+def _missed(obj: MemoryObject) -> bool:
+    """The memory has evidence the object is not where it was: removed, or missed since last seen."""
+    return obj.state == REMOVED or obj.confidence < 1.0
+
+
 class SemanticStage:
     def __init__(self, config: SemanticsConfig, seed: int, segmenter: Segmenter | None = None) -> None:
         self.config = config.validate()
@@ -74,7 +79,9 @@ class SemanticStage:
                                 c.reid_containment_margin_m, c.reid_chamfer_threshold_m, c.reid_chamfer_mode)
         self._decay = DecayRules(c.eta, c.decay_unit, c.depth_tolerance_m, c.tau_vis, c.tau_area,
                                  c.untracked_counts_as_detection, c.association_overlap, c.removed_epsilon,
-                                 c.moved_radius_m, c.reid_chamfer_threshold_m, c.min_missable_pixels)
+                                 c.moved_radius_m, c.reid_chamfer_threshold_m, c.min_mask_pixels,
+                                 c.min_missable_fraction, c.depth_tolerance_per_m, c.pose_sigma_m, c.pose_sigma_deg,
+                                 c.min_absence_share, c.max_block_decay)
         self._seats = SeatRule(list(c.seat_classes), list(c.occupant_classes), c.occupant_fraction, c.seat_margin_m,
                                c.seat_headroom_m, max_age_s=c.seat_max_age_s, quantile=c.box_quantile,
                                contact_m=c.seat_contact_m, contact_fraction=c.seat_contact_fraction,
@@ -124,7 +131,7 @@ class SemanticStage:
         block_ts = self._block_ts(block)
         observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets if ids[t.index] and lifted[t.index] is not None
                     and any(ts in block_ts for ts in lifted[t.index].frame_ts)}
-        events += update_unobserved(self.memory, observed, views, self._decay, now_ns)
+        events += update_unobserved(self.memory, observed, views, self._block_rules(block), now_ns)
         events += pair_moved(self.memory, self._decay, now_ns)
         timings["semantics.memory_s"] = time.perf_counter() - t0
 
@@ -226,7 +233,7 @@ class SemanticStage:
             if obj.object_id in claimed:
                 continue
             lo, hi = obj.box(q)
-            targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi))
+            targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi, _missed(obj)))
         matches = assign_reid(cands, targets, self._reid) if cands and targets else [None] * len(cands)
         for i, match in zip(fresh, matches):
             lf = lifted[i]
@@ -306,7 +313,8 @@ class SemanticStage:
                 lo_b, hi_b = b.box(q)
                 lo_a, hi_a = a.box(q)
                 ok, d, overlap = match_score(ReidCandidate(b.class_name, b.medians, lo_b, hi_b),
-                                             ReidTarget(a.object_id, a.class_name, a.medians, lo_a, hi_a), self._reid)
+                                             ReidTarget(a.object_id, a.class_name, a.medians, lo_a, hi_a,
+                                                        _missed(a) or _missed(b)), self._reid)
                 if ok:
                     pairs.append((d, -overlap, a.object_id, b.object_id))
         events = []
@@ -347,6 +355,20 @@ class SemanticStage:
                                  c.min_depth_conf, c.max_points_per_frame_instance, m.bbox, c.lift_edge_jump_rel,
                                  c.lift_layer_mad_k, c.lift_layer_floor_m))
         return out
+
+    def _block_rules(self, block: BlockGeometry) -> DecayRules:
+        """The decay rules with this block's pose uncertainty: the configured floors plus how far the block's
+        raw poses sit from the smoothed trajectory (jitter the tracker did not explain)."""
+        s = block.num_keyframes
+        raw, smooth = block.T_world_camera_raw[s:], block.T_world_camera_smoothed[s:]
+        if len(raw) == 0:
+            return self._decay
+        dt = float(np.max(np.linalg.norm(raw[:, :3, 3] - smooth[:, :3, 3], axis=1)))
+        rel = np.einsum("nji,njk->nik", raw[:, :3, :3], smooth[:, :3, :3])
+        cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
+        dr = float(np.degrees(np.max(np.arccos(cos))))
+        return replace(self._decay, pose_sigma_m=self.config.pose_sigma_m + dt,
+                       pose_sigma_deg=self.config.pose_sigma_deg + dr)
 
     def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
         start = block.num_keyframes
