@@ -1,4 +1,10 @@
-"""Shared test fixtures: where the real data lives, and thread limits for the 2-core CI machine."""
+"""Shared test fixtures: where the real data lives, and thread limits for the 2-core CI machine.
+
+The real-data fixtures (TUM, 7-Scenes, reference key lists) are not in the repository: they live in the
+project's shared folder, `../shared` next to the checkout (or $SCENEVGGT_SHARED). A plain clone lacks it,
+so tests that need it skip and say why; CI sets SCENEVGGT_REQUIRE_FIXTURES=1, which turns those skips
+into failures, so a missing fixture can never pass there unnoticed.
+"""
 
 from __future__ import annotations
 
@@ -15,13 +21,29 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("SCENEVGGT_SHARED", REPO_ROOT.parent / "shared"))
 FIXTURES = SHARED / "fixtures"
+REQUIRE_FIXTURES_VAR = "SCENEVGGT_REQUIRE_FIXTURES"
+
+
+def fixtures_required() -> bool:
+    """True in CI (`.ci/run`): a missing shared fixture is a failure there, not a skip."""
+    return os.environ.get(REQUIRE_FIXTURES_VAR, "") not in ("", "0")
+
+
+def require_shared(path: Path, what: str) -> Path:
+    """`path` (inside the shared folder) if it exists; otherwise skip, or fail when fixtures are required."""
+    if path.exists():
+        return path
+    reason = (f"{what} not found at {path}: the real-data fixtures are not in the repository, they come from "
+              f"the project's shared folder (../shared next to the checkout, or set SCENEVGGT_SHARED); "
+              f"see README 'Tests'")
+    if fixtures_required():
+        pytest.fail(f"{reason} [{REQUIRE_FIXTURES_VAR} is set, so this is a failure]", pytrace=False)
+    pytest.skip(reason)
 
 
 @pytest.fixture(scope="session")
 def fixtures_dir() -> Path:
-    if not FIXTURES.is_dir():
-        pytest.fail(f"real-data fixtures not found at {FIXTURES} (set SCENEVGGT_SHARED)")
-    return FIXTURES
+    return require_shared(FIXTURES, "real-data fixtures")
 
 
 def pymcap_doctor(path: Path) -> subprocess.CompletedProcess:

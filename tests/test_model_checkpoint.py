@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 
 import pytest
 import torch
 from safetensors.torch import save_file
 
+from conftest import SHARED, require_shared
 from scenevggt.errors import CheckpointError
 from scenevggt.model import VGGT, VGGTConfig, file_sha256, load_vggt, load_weights, read_state_dict
 
@@ -22,18 +21,8 @@ SMALL_DINO = dict(patch_embed="dinov2_vits14_reg", embed_dim=384, depth=2, num_h
                   track_features=16, track_hidden_size=32, track_dpt_out_channels=(8, 16, 32, 32))
 
 
-def _shared_dir() -> Path:
-    env = os.environ.get("SCENEVGGT_SHARED")
-    if env:
-        return Path(env)
-    repo = Path(__file__).resolve().parents[1]
-    return repo.parent / "shared"
-
-
 def _reference_keys() -> dict[str, tuple[int, ...]]:
-    path = _shared_dir() / "reference" / "vggt_1b_state_dict.txt"
-    if not path.is_file():
-        pytest.fail(f"reference key list not found at {path} (set SCENEVGGT_SHARED)")
+    path = require_shared(SHARED / "reference" / "vggt_1b_state_dict.txt", "VGGT-1B reference key list")
     keys = {}
     for line in path.read_text().splitlines():
         if line.strip():
