@@ -17,6 +17,7 @@ from data_schemas.messages import decode_calibration, decode_depth, decode_pose
 from data_schemas.reader import McapFile
 from data_schemas.transforms import orthonormalize, quat_to_matrix
 from scenevggt.cli import main
+from scenevggt.errors import InputError
 
 FIXTURE = "sevenscenes_redkitchen_seq01_first10"
 
@@ -162,3 +163,16 @@ def test_bad_7scenes_inputs(scene, tmp_path, capsys):
     empty.mkdir()
     line = fails(capsys, ["convert", "7scenes", str(empty), "-o", str(out)], out)
     assert f"{empty}: no frame-XXXXXX.color.png/jpg files" in line and "empty sequence" in line
+
+
+def test_comma_separated_poses_read_like_whitespace_ones(tmp_path, fixtures_dir):
+    from converters.sevenscenes.layout import read_pose
+
+    src = fixtures_dir / FIXTURE / "seq-01/frame-000003.pose.txt"
+    commas = tmp_path / "frame-000003.pose.txt"  # vReLoc-style: "a, b, c, d" rows
+    commas.write_text("\n".join(", ".join(row.split()) for row in src.read_text().splitlines() if row.strip()) + "\n")
+    assert "," in commas.read_text()
+    np.testing.assert_array_equal(read_pose(commas), np.loadtxt(src))
+    commas.write_text("1, 0, 0\n0, 1, 0\n")
+    with pytest.raises(InputError, match="expected a 4x4 pose matrix, found shape 2x3"):
+        read_pose(commas)

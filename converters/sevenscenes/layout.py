@@ -92,9 +92,13 @@ def list_frames(seq: Path) -> tuple[list[SevenScenesFrame], list[str]]:
 
 
 def read_pose(path: Path) -> np.ndarray:
-    """4x4 camera-to-world from pose.txt (rotation not yet orthonormalised)."""
+    """4x4 camera-to-world from pose.txt (rotation not yet orthonormalised).
+
+    Values may be separated by whitespace or commas (7-Scenes-style datasets such as vReLoc use commas).
+    """
     try:
-        values = np.loadtxt(path, dtype=np.float64, ndmin=2)
+        lines = path.read_text(encoding="utf-8", errors="replace").replace(",", " ").splitlines()
+        values = np.loadtxt(lines, dtype=np.float64, ndmin=2)
     except (ValueError, OSError) as exc:
         raise InputError(f"{path}: not a 4x4 pose matrix ({exc})") from None
     if values.shape != (4, 4):
