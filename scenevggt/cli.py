@@ -41,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args._run(args) or 0)
     except ScenevggtError as exc:
-        print(f"scenevggt {args.command}: error: {exc}", file=sys.stderr)
+        # `_name`: a command with subcommands names the one that failed, e.g. "convert tum"
+        print(f"scenevggt {getattr(args, '_name', args.command)}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"scenevggt {args.command}: interrupted", file=sys.stderr)

@@ -37,7 +37,7 @@ def fails(capsys, src: Path, out: Path, *extra: str) -> str:
 def test_missing_list_file(seq, tmp_path, capsys):
     (seq / "depth.txt").unlink()
     line = fails(capsys, seq, tmp_path / "o.mcap")
-    assert line == f"scenevggt convert: error: {seq / 'depth.txt'}: no such file"
+    assert line == f"scenevggt convert tum: error: {seq / 'depth.txt'}: no such file"
 
 
 def test_missing_sequence_folder(tmp_path, capsys):
@@ -156,7 +156,7 @@ def test_errors_through_the_console_script(seq, tmp_path):
                             capture_output=True, text=True)
     assert result.returncode == 2
     assert result.stderr.strip().splitlines() == [
-        f"scenevggt convert: error: {png} (rgb.txt line 6): corrupt or truncated PNG (truncated file read)"]
+        f"scenevggt convert tum: error: {png} (rgb.txt line 6): corrupt or truncated PNG (truncated file read)"]
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["rgbd_dataset_freiburg1_xyz"]
     result = subprocess.run([sys.executable, "-m", "scenevggt", "convert", "tum", str(tmp_path / "x"), "-o",
                              str(out)], capture_output=True, text=True)

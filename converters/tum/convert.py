@@ -1,15 +1,20 @@
-"""TUM RGB-D folder -> MCAP: colour passed through, depth /5000 -> metres (32FC1), GT at 100 Hz, IMU.
+"""TUM RGB-D folder -> MCAP: colour passed through, depth /5000 (or --depth-scale) -> metres (32FC1), GT, IMU.
 
 Colour and depth are paired as TUM's associate.py does (nearest stamps within `max_dt_s`, one-to-one).
 Unpaired colour frames are kept colour-only unless `drop_unpaired`; depth images without a colour
 partner are not written (they belong to no frame). Everything is checked before the writer opens, except
-image contents, which are checked while writing (an error there aborts the output).
+image contents, which are checked while writing (an error there aborts the output). The same layout from
+another camera works too: give its depth scale, intrinsics (or calibration file) and, when the first
+column holds intervals, a frame rate; the converter says which intrinsics it used and why, and warns when
+the depth looks implausible for the scale.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import functools
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -21,10 +26,11 @@ from scenevggt.errors import InputError
 
 from ..common import CONVERTER_VERSION, ConversionReport
 from ..recording import ColorSource, DepthSource, PoseSample, RecordingPlan, write_recording
-from .cameras import COLOR_CAMERAS, ROS_DEFAULT, camera_from_name
+from .depth_scale import TUM_DEPTH_SCALE, depth_scale_warning, median_raw_depth
+from .intrinsics import choose_intrinsics
 from .lists import ListEntry, numbers, read_list, sequence_from_header
 
-DEPTH_FACTOR = 5000.0  # TUM depth PNG value per metre
+DEPTH_FACTOR = TUM_DEPTH_SCALE  # TUM depth PNG value per metre
 DEFAULT_MAX_DT_S = 0.02
 
 
@@ -37,6 +43,10 @@ class TumOptions:
     compression: str = "lz4"
     force: bool = False
     workers: int | None = None
+    depth_scale: float = DEPTH_FACTOR  # depth PNG units per metre (1000 for millimetres, e.g. RealSense)
+    intrinsics: str | None = None  # "fx,fy,cx,cy[,w,h]"
+    calibration: Path | None = None  # OpenCV / ROS camera_info YAML
+    fps: float | None = None  # number rgb.txt / depth.txt rows at this rate instead of reading their times
 
 
 @dataclass
@@ -47,11 +57,12 @@ class TumSequence:
     pairs: int
     dropped: dict[str, int]
     notes: list[str]
+    announcements: list[str] = field(default_factory=list)  # said before the long work: intrinsics, warnings
 
 
-def depth_to_metres(raw: np.ndarray) -> np.ndarray:
-    """TUM's x5000 integers -> float32 metres; 0 (no data) -> NaN, as REP 118 wants for float depth."""
-    depth = np.divide(raw, np.float32(DEPTH_FACTOR), dtype=np.float32)  # one pass, no float copy of raw
+def depth_to_metres(raw: np.ndarray, scale: float = DEPTH_FACTOR) -> np.ndarray:
+    """TUM's x5000 (or x`scale`) integers -> float32 metres; 0 (no data) -> NaN, as REP 118 wants."""
+    depth = np.divide(raw, np.float32(scale), dtype=np.float32)  # one pass, no float copy of raw
     depth[raw == 0] = np.nan
     return depth
 
@@ -79,8 +90,12 @@ def plan_tum(src: Path, options: TumOptions) -> TumSequence:
         raise InputError(f"{src}: no such folder (expected a TUM RGB-D sequence folder with rgb.txt and depth.txt)")
     if not options.max_dt_s > 0:
         raise InputError(f"--max-dt must be positive, got {options.max_dt_s}")
-    rgb = read_list(src / "rgb.txt", ("filename",))
-    depth = read_list(src / "depth.txt", ("filename",))
+    if not (options.depth_scale > 0 and np.isfinite(options.depth_scale)):
+        raise InputError(f"--depth-scale must be a positive number of depth units per metre, got {options.depth_scale}")
+    if options.fps is not None and not (options.fps > 0 and np.isfinite(options.fps)):
+        raise InputError(f"--fps must be positive, got {options.fps}")
+    rgb = read_list(src / "rgb.txt", ("filename",), fps=options.fps)
+    depth = read_list(src / "depth.txt", ("filename",), fps=options.fps)
     if not rgb.entries:
         raise InputError(f"{src / 'rgb.txt'}: lists no colour images (empty sequence)")
     gt_path, imu_path = src / "groundtruth.txt", src / "accelerometer.txt"
@@ -123,37 +138,48 @@ def plan_tum(src: Path, options: TumOptions) -> TumSequence:
         notes.append("no groundtruth.txt: the recording has no ground truth")
 
     sequence = sequence_from_header(rgb.header) or src.resolve().name
-    camera = options.camera or camera_from_name(sequence, src.resolve().name)
-    if camera is None:
-        camera = "ros"
-        notes.append(f"cannot tell fr1/fr2/fr3 from the name {sequence!r}: using the ROS default intrinsics "
-                     f"(choose with --camera)")
-    color_intr = COLOR_CAMERAS[camera]
+    choice = choose_intrinsics(calibration=options.calibration, intrinsics=options.intrinsics,
+                               camera=options.camera, names=(sequence, src.resolve().name))
+    color_intr = choice.color
+    announcements = [choice.announcement()]
+    warning = depth_scale_warning(median_raw_depth([d.path for d in depths]), options.depth_scale)
+    if warning:
+        announcements.append(f"WARNING: {warning}")
+    if options.fps is not None:
+        notes.append(f"times rebuilt from the row order at {options.fps:g} fps (--fps): rgb.txt / depth.txt "
+                     f"first columns ignored")
     metadata = M.recording_metadata(**{
         M.SOURCE_FORMAT: "tum_rgbd", M.DATASET: "TUM RGB-D", M.SEQUENCE: sequence,
         M.SOURCE_NAME: src.resolve().name, M.CONVERTER: "converters.tum", M.CONVERTER_VERSION: CONVERTER_VERSION,
         M.DEPTH_UNITS: M.DEPTH_UNITS_METRES, M.DEPTH_ENCODING: "32FC1", M.DEPTH_INVALID: "nan",
-        M.DEPTH_REGISTERED: True, M.CAMERA_MODEL: f"tum_{camera}", M.DISTORTION_MODEL: color_intr.distortion_model,
+        M.DEPTH_REGISTERED: True, M.CAMERA_MODEL: choice.camera_model, M.DISTORTION_MODEL: color_intr.distortion_model,
         M.TIME_SOURCE: M.TIME_SOURCE_RECORDED, M.ASSOCIATION_MAX_DT_S: repr(float(options.max_dt_s)),
         M.UNPAIRED_COLOR: "dropped" if options.drop_unpaired else "kept", M.HAS_GROUNDTRUTH: bool(poses),
         M.HAS_IMU: bool(samples), M.COLOR_FRAMES: len(colors), M.DEPTH_FRAMES: len(depths),
         M.PAIRED_FRAMES: len(depths),
     })
-    plan = RecordingPlan(color=colors, depth=depths, color_intrinsics=color_intr, depth_intrinsics=ROS_DEFAULT,
-                         depth_encoding="32FC1", depth_convert=depth_to_metres, metadata=metadata, poses=poses,
+    convert = depth_to_metres if options.depth_scale == DEPTH_FACTOR else \
+        functools.partial(depth_to_metres, scale=options.depth_scale)
+    plan = RecordingPlan(color=colors, depth=depths, color_intrinsics=color_intr, depth_intrinsics=choice.depth,
+                         depth_encoding="32FC1", depth_convert=convert, metadata=metadata, poses=poses,
                          imu=samples, depth_channel_metadata={"units": "metres", "encoding": "32FC1",
-                                                              "source_scale": "value / 5000", "invalid": "nan"})
-    return TumSequence(plan, len(depths), dropped, notes)
+                                                              "source_scale": f"value / {options.depth_scale:g}",
+                                                              "invalid": "nan"})
+    return TumSequence(plan, len(depths), dropped, notes, announcements)
 
 
-def convert_tum(src: Path, output: Path, options: TumOptions | None = None) -> ConversionReport:
+def convert_tum(src: Path, output: Path, options: TumOptions | None = None,
+                announce: Callable[[str], None] | None = None) -> ConversionReport:
+    """Convert; `announce` hears the intrinsics used and any warning before the images are written."""
     options = options or TumOptions()
     report = ConversionReport(output=Path(output))
     seq = plan_tum(Path(src), options)
+    for line in seq.announcements if announce else ():
+        announce(line)
     stats = write_recording(seq.plan, Path(output), force=options.force, compression=options.compression,
                             verify=options.verify, workers=options.workers, desc="tum")
     report.frames, report.pairs, report.dropped = stats.color, seq.pairs, seq.dropped
     report.duration_s = stats.duration_s
-    report.notes = seq.notes + stats.notes + [f"ground truth {stats.poses} poses, IMU {stats.imu} samples, camera "
+    report.notes = seq.notes + seq.announcements + stats.notes + [f"ground truth {stats.poses} poses, IMU {stats.imu} samples, camera "
                                               f"{seq.plan.metadata[M.CAMERA_MODEL]}"]
     return report.finish()

@@ -40,14 +40,18 @@ def parse_stamp_ns(text: str) -> int:
     return int(value.scaleb(9).to_integral_value(rounding=ROUND_HALF_EVEN))
 
 
-def read_list(path: Path, fields: tuple[str, ...], *, name: str | None = None) -> ListFile:
-    """Read `timestamp <fields...>` lines. `fields` names the columns after the stamp (for messages)."""
+def read_list(path: Path, fields: tuple[str, ...], *, name: str | None = None,
+              fps: float | None = None) -> ListFile:
+    """Read `timestamp <fields...>` lines. `fields` names the columns after the stamp (for messages).
+
+    With `fps`, the first column is ignored and row i gets the time i / fps (for folders whose first column
+    holds per-frame intervals instead of times).
+    """
     shown = name or str(path)
     text = read_bytes(path, shown, expected="a TUM list file").decode("utf-8", errors="replace")
     expected = "timestamp " + " ".join(fields)
-    entries: list[ListEntry] = []
+    rows: list[tuple[int, str, list[str]]] = []
     header: list[str] = []
-    previous: ListEntry | None = None
     for number, raw in enumerate(text.splitlines(), start=1):
         line = raw.replace(",", " ").replace("\t", " ").strip()
         if not line:
@@ -58,6 +62,14 @@ def read_list(path: Path, fields: tuple[str, ...], *, name: str | None = None) -
         parts = line.split()
         if len(parts) < 1 + len(fields):
             raise InputError(f"{shown}:{number}: expected '{expected}', got {raw.strip()!r}")
+        rows.append((number, raw, parts))
+    entries: list[ListEntry] = []
+    previous: ListEntry | None = None
+    for index, (number, _raw, parts) in enumerate(rows):
+        if fps is not None:
+            stamp_ns = round(index * 1e9 / fps)
+            entries.append(ListEntry(stamp_ns, f"{stamp_ns / 1e9:.9f}", tuple(parts[1:1 + len(fields)]), number))
+            continue
         try:
             stamp = parse_stamp_ns(parts[0])
         except (InvalidOperation, ValueError):
@@ -65,13 +77,31 @@ def read_list(path: Path, fields: tuple[str, ...], *, name: str | None = None) -
         entry = ListEntry(stamp, parts[0], tuple(parts[1:1 + len(fields)]), number)
         if previous is not None:
             if stamp == previous.stamp_ns:
-                raise InputError(f"{shown}:{number}: duplicate timestamp {parts[0]} (also on line {previous.line})")
+                raise InputError(f"{shown}:{number}: duplicate timestamp {parts[0]} (also on line {previous.line})"
+                                 f"{_intervals_hint(rows)}")
             if stamp < previous.stamp_ns:
                 raise InputError(f"{shown}:{number}: timestamp {parts[0]} is earlier than {previous.stamp_text} on "
-                                 f"line {previous.line} (timestamps must increase)")
+                                 f"line {previous.line} (timestamps must increase){_intervals_hint(rows)}")
         entries.append(entry)
         previous = entry
     return ListFile(path, entries, header)
+
+
+MAX_INTERVAL_S = 10.0  # a first column whose every value is in (0, 10] s reads as intervals, not times
+
+
+def _intervals_hint(rows: list[tuple[int, str, list[str]]]) -> str:
+    """'; the column looks like per-frame intervals...' when every first-column value is a small positive number."""
+    values = []
+    for _number, _raw, parts in rows:
+        try:
+            values.append(float(parts[0]))
+        except ValueError:
+            return ""
+    if len(values) < 3 or not all(0.0 < v <= MAX_INTERVAL_S for v in values):
+        return ""
+    return (f"; the first column looks like per-frame intervals (all {len(values)} values between {min(values):g} "
+            f"and {max(values):g} s), not times: pass --fps N to number the frames at N per second instead")
 
 
 def numbers(entry: ListEntry, shown: str) -> list[float]:

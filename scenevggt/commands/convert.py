@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         p.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
                        help="MCAP chunk compression (default lz4: fast; zstd: smaller)")
         module.add_arguments(p)
-        p.set_defaults(_convert=module.run)
+        p.set_defaults(_convert=module.run, _name=f"convert {name}")
 
 
 def run(args: argparse.Namespace) -> int:
