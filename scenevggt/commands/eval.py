@@ -36,10 +36,13 @@ def format_report(r: dict) -> str:
              f"median {r['ate_median']:.6f}, max {r['ate_max']:.6f}",
              f"RPE translation (delta {r['rpe_delta_frames']} frame): RMSE {r['rpe_trans_rmse']:.6f} m, "
              f"mean {r['rpe_trans_mean']:.6f}, max {r['rpe_trans_max']:.6f}"]
+    if "alignment_warning" in r:
+        lines.append(f"warning: {r['alignment_warning']}")
     if "recon_chamfer" in r:
-        lines.append(f"reconstruction: accuracy {r['recon_accuracy']:.4f} m, completion {r['recon_completion']:.4f} m, "
-                     f"Chamfer {r['recon_chamfer']:.4f} m ({r['recon_est_points']} est / {r['recon_gt_points']} GT "
-                     f"points)")
+        anchored = " (anchored on the first pose, scale 1)" if r.get("recon_alignment") == "first-pose" else ""
+        lines.append(f"reconstruction{anchored}: accuracy {r['recon_accuracy']:.4f} m, completion "
+                     f"{r['recon_completion']:.4f} m, Chamfer {r['recon_chamfer']:.4f} m ({r['recon_est_points']} "
+                     f"est / {r['recon_gt_points']} GT points)")
     if "objects" in r:
         o = r["objects"]
         seat = "n/a" if o["seat_accuracy"] is None else f"{o['seat_accuracy']:.3f}"

@@ -11,6 +11,7 @@ from data_schemas import topics as T
 from data_schemas.reader import McapFile
 
 from .ate import AteResult, compute_ate, compute_rpe
+from .conditioning import alignment_conditioning, anchor_on_first_pose
 from .objects import evaluate_objects, read_timelines
 from .trajectory_io import load_trajectory
 
@@ -51,6 +52,9 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
         "rpe_delta_frames": rpe.delta, "rpe_pairs": rpe.pairs,
         **{f"rpe_trans_{k}": v for k, v in rpe.stats.items() if k != "sse"},
     }
+    conditioning = alignment_conditioning(ate.reference.positions, ate.stats["rmse"], options.alignment)
+    if conditioning.ill_conditioned:
+        report["alignment_warning"] = conditioning.warning()
     timeline = None
     if _is_mcap(est_path) and T.OBJECT_STATES in McapFile(est_path).topics():
         est_objects = read_timelines(est_path, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS)
@@ -67,10 +71,14 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
 
         if not (_is_mcap(est_path) and _is_mcap(gt_path)):
             raise InputError("--recon needs the output MCAP and the input MCAP (with depth) as --gt")
+        recon_alignment = ate.alignment
+        if conditioning.ill_conditioned:  # a rotation fitted to noise would misplace the whole map
+            recon_alignment = anchor_on_first_pose(ate.reference, ate.estimate, ate.alignment)
         r = evaluate_reconstruction(map_points_from_output(est_path),
                                     gt_cloud_from_recording(gt_path, stride=options.recon_stride,
                                                             gt_voxel_m=options.recon_voxel_m),
-                                    ate.alignment, icp=options.icp)
+                                    recon_alignment, icp=options.icp)
+        report["recon_alignment"] = recon_alignment.kind
         report.update({"recon_accuracy": r.accuracy_m, "recon_completion": r.completion_m,
                        "recon_chamfer": r.chamfer_m, "recon_est_points": r.est_points,
                        "recon_gt_points": r.gt_points, "recon_icp_fitness": r.icp_fitness})
