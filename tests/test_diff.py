@@ -129,3 +129,22 @@ def test_object_and_seat_presence_changes_are_listed_once_when_they_start():
               (15, [SeatAnswer(8, "sofa", "free", (1.0, 0.0, 0.0))])]
     got = [(c.time_ns, c.object_id, c.class_name, c.kind, c.detail) for c in compare_seats(seat_a, seat_b)]
     assert got == [(5, 8, "sofa", "added", "free"), (5, 7, "chair", "state", "free -> occupied")]
+
+
+def test_identical_rotated_poses_give_exactly_zero_and_known_angles_are_exact():
+    import cv2
+
+    from scenevggt.diff.poses import compare_poses, rotation_angle_deg
+    from scenevggt.diff.run_data import Poses
+
+    rng = np.random.default_rng(0)
+    mats = np.tile(np.eye(4), (50, 1, 1))
+    for T in mats:
+        T[:3, :3] = cv2.Rodrigues(rng.normal(size=3))[0]
+        T[:3, 3] = rng.normal(size=3)
+    poses = Poses(np.arange(50, dtype=np.int64) * 10**8, mats)
+    d = compare_poses(poses, Poses(poses.times_ns.copy(), mats.copy()))
+    assert (d.max_rot_deg, d.rms_rot_deg, d.max_trans_m) == (0.0, 0.0, 0.0)  # arccos gave ~1e-6 deg here
+    for angle in (1e-7, 0.5, 30.0, 179.9):
+        R = cv2.Rodrigues(np.array([0.3, -0.8, 0.52]) / np.linalg.norm([0.3, -0.8, 0.52]) * np.radians(angle))[0]
+        assert rotation_angle_deg(R) == pytest.approx(angle, rel=1e-9)

@@ -25,9 +25,16 @@ class PoseDiff:
 
 
 def rotation_angle_deg(R: np.ndarray) -> np.ndarray:
-    """Angles of a stack of rotation matrices (numerically safe near 0 and 180 degrees)."""
-    cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    return np.degrees(np.arccos(cos))
+    """Angles of a stack of rotation matrices, exactly 0 for an exactly symmetric (e.g. identical-pose) product.
+
+    atan2(|skew part|, (trace - 1) / 2) rather than arccos of the trace: arccos turns the last bit of rounding
+    in a trace of 3 into ~1e-6 degrees, and is inaccurate near 0 and 180 degrees.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    sin_axis = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+                        axis=-1) / 2.0
+    cos = (np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0
+    return np.degrees(np.arctan2(np.linalg.norm(sin_axis, axis=-1), cos))
 
 
 def compare_poses(a: Poses, b: Poses, align: str = "none") -> PoseDiff:
@@ -40,8 +47,11 @@ def compare_poses(a: Poses, b: Poses, align: str = "none") -> PoseDiff:
                         Alignment.identity())
     Ta, Tb = a.matrices[ia], b.matrices[ib]
     alignment = align_positions(Tb[:, :3, 3], Ta[:, :3, 3], align) if align != "none" else Alignment.identity()
-    pb = alignment.apply(Tb[:, :3, 3])
-    Rb = np.einsum("ij,njk->nik", alignment.R, Tb[:, :3, :3])
+    if align == "none":  # no arithmetic on B at all: identical runs give exactly 0
+        pb, Rb = Tb[:, :3, 3], Tb[:, :3, :3]
+    else:
+        pb = alignment.apply(Tb[:, :3, 3])
+        Rb = np.einsum("ij,njk->nik", alignment.R, Tb[:, :3, :3])
     trans = np.linalg.norm(Ta[:, :3, 3] - pb, axis=1)
     rot = rotation_angle_deg(np.einsum("nji,njk->nik", Ta[:, :3, :3], Rb))
     worst = int(np.argmax(trans))
