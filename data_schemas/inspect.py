@@ -118,6 +118,8 @@ def inspect_mcap(path: str | os.PathLike) -> InspectReport:
     report.metadata = f.metadata()
     recording = report.metadata.get(T.RECORDING_METADATA)
     if recording is None:
+        if T.REPLAY_METADATA in report.metadata:  # a replay output: scenevggt wrote it, it is no recording
+            return report
         warnings.append(f"no '{T.RECORDING_METADATA}' metadata record (not written by a scenevggt converter or "
                         f"recorder): source, units and camera model are unknown")
     else:

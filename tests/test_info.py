@@ -118,3 +118,19 @@ def test_info_on_a_non_mcap_is_one_line(tmp_path, capsys):
     assert rc == 2 and err.strip() == f"scenevggt info: error: {bad}: not an MCAP file (bad magic bytes)"
     rc, out, err = info(capsys, str(tmp_path / "missing.mcap"))
     assert rc == 2 and "missing.mcap: no such file" in err
+
+
+def test_info_on_a_replay_output_does_not_call_it_foreign(tmp_path, capsys):
+    from replay_testkit import make_input, replay_to
+
+    rec, out = make_input(tmp_path / "in.mcap", frames=6), tmp_path / "out.mcap"
+    replay_to(rec, out)
+    capsys.readouterr()
+    assert main(["info", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "no 'recording' metadata" not in text and "not written by a scenevggt" not in text
+    bare = tmp_path / "bare.mcap"  # a file with neither record still gets the warning
+    with McapWriter(bare, {"source_format": "live"}, metadata_name="other") as w:
+        w.write(T.COLOR_CALIBRATION, calibration(0, "camera", INTR), 0)
+    assert main(["info", str(bare)]) == 0
+    assert "no 'recording' metadata record" in capsys.readouterr().out

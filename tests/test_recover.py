@@ -145,8 +145,25 @@ def test_bad_inputs(tmp_path, capsys):
     exists.write_bytes(b"x")
     assert cli_main(["recover", str(full), "-o", str(exists)]) == 2
     assert "already exists" in capsys.readouterr().err and exists.read_bytes() == b"x"
-    assert cli_main(["recover", str(full)]) == 2
-    assert "give the output with -o" in capsys.readouterr().err
+
+
+def test_info_advice_on_a_truncated_file_works_as_printed(tmp_path, capsys):
+    """info says `scenevggt recover FILE`; that exact command rebuilds FILE.recovered.mcap, reporting on stdout."""
+    import shlex
+
+    full = make_session(tmp_path / "cut.mcap")
+    full.write_bytes(full.read_bytes()[: len(full.read_bytes()) * 2 // 3])
+    assert cli_main(["info", str(full)]) == 0
+    advice = next(line for line in capsys.readouterr().out.splitlines() if "scenevggt recover" in line)
+    command = shlex.split(advice.split("`")[1])
+    assert command[:2] == ["scenevggt", "recover"]
+    assert cli_main(command[1:]) == 0
+    captured = capsys.readouterr()
+    fixed = tmp_path / "cut.recovered.mcap"
+    assert str(fixed) in captured.out and captured.err == ""
+    assert len(list(McapFile(fixed).messages())) > 0
+    assert cli_main(command[1:]) == 2  # a second run refuses to overwrite without --force
+    assert "already exists" in capsys.readouterr().err
 
 
 def test_kill_9_mid_recording_then_recover(tmp_path, assert_valid_mcap):
