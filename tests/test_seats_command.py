@@ -45,6 +45,11 @@ def test_seats_errors(tmp_path, capsys):
     write_output(path)
     assert main(["seats", str(path), "--at", "0.5"]) == 2
     assert "no seat answer at or before 0.5 s" in capsys.readouterr().err
+    assert main(["seats", str(path), "--at", "3.0"]) == 0  # the last message's time is still inside
+    assert main(["seats", str(path), "--at", "100"]) == 2
+    assert "--at 100 s is past the end of the file (its data ends at 3.0 s)" in capsys.readouterr().err
+    assert main(["seats", str(path), "--at-ns", str(T0 + 3_000_000_001)]) == 2
+    assert "is past the end of the file" in capsys.readouterr().err
     bare = tmp_path / "bare.mcap"
     write_output(bare, with_seats=False)
     assert main(["seats", str(bare)]) == 2

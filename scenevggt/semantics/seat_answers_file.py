@@ -26,11 +26,14 @@ def answer_at(path: str | os.PathLike, at_s: float | None = None, at_ns: int | N
     f = McapFile(path)
     if T.SEATS not in f.topics():
         raise InputError(f"{f.path}: no seat answers (channel {T.SEATS}); replay with a segmenter to make them")
-    start = None
-    for msg in f.messages(None):
-        start = msg.log_time_ns
-        break
+    # the file's data span; the diagnostics channel is stamped with the wall clock, so it does not count
+    spans = [(c.start_ns, c.end_ns) for c in f.channels() if c.topic != T.DIAGNOSTICS and c.start_ns is not None]
+    start, end = min(a for a, _ in spans), max(b for _, b in spans)
     limit = at_ns if at_ns is not None else (None if at_s is None else start + int(round(at_s * 1e9)))
+    if limit is not None and limit > end:
+        when = f"--at {at_s:g} s" if at_s is not None else f"--at-ns {at_ns}"
+        raise InputError(f"{f.path}: {when} is past the end of the file (its data ends at "
+                         f"{(end - start) / 1e9:.1f} s)")
     best = None
     for msg in f.messages([T.SEATS]):
         if limit is not None and msg.log_time_ns > limit:
