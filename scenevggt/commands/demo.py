@@ -58,6 +58,8 @@ def run(args: argparse.Namespace) -> int:
     from scenevggt.eval.evaluate import evaluate
     from scenevggt.geometry.config import GeometryConfig
     from scenevggt.replay import ReplayOptions, replay
+    from scenevggt.replay.config_args import built_in_factory
+    from scenevggt.replay.determinism import apply_determinism
     from scenevggt.semantics.config import SemanticsConfig
 
     if args.backend == "vggt" and not args.weights:
@@ -73,17 +75,27 @@ def run(args: argparse.Namespace) -> int:
         for target in (output, scene):
             if target.exists() and not args.force:
                 raise OutputError(f"{target} exists (use --force to overwrite)")
-        output.parent.mkdir(parents=True, exist_ok=True)
+        parent = output.parent if str(output.parent) else Path(".")
+        if not parent.is_dir():  # the same rule as replay, convert and synth: outputs go into existing folders
+            raise OutputError(f"{output}: output folder {parent} does not exist")
     else:
         temp = Path(tempfile.mkdtemp(prefix="scenevggt-demo-"))
         output, scene = temp / "demo.mcap", temp / "demo.input.mcap"
     if args.no_progress:  # the converters' progress bars listen to this switch
         os.environ["SCENEVGGT_NO_PROGRESS"] = "1"
+    rendered = False
     try:
+        # every option is checked before the long work: building the pipeline loads the backend, its weights
+        # and the segmenter (e.g. yolo without ultralytics fails here, in a second, not after the rendering)
+        apply_determinism(config)
+        pipeline = built_in_factory()(config)
         t0 = time.perf_counter()
         generate_synthetic_mcap(scene, synth, force=True)
+        rendered = True
         t1 = time.perf_counter()
-        summary = replay(scene, output, config, ReplayOptions(force=True, progress=not args.no_progress))
+        summary = replay(scene, output, config, ReplayOptions(force=True, progress=not args.no_progress),
+                         pipeline=pipeline)
+        rendered = False  # the run succeeded: keep the input beside the output
         t2 = time.perf_counter()
         report, _, _ = evaluate(output, scene)
         print(f"synthetic scene: {args.frames} frames {args.width}x{args.height} in {t1 - t0:.1f} s"
@@ -103,6 +115,8 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if temp is not None:
             shutil.rmtree(temp, ignore_errors=True)
+        elif rendered:  # a failed run leaves no rendered input behind to block the rerun
+            scene.unlink(missing_ok=True)
     return 0
 
 
