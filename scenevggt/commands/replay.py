@@ -39,9 +39,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="leave an output channel out (repeatable)")
     parser.add_argument("--with-input", action="store_true",
                         help="copy the colour images + calibration into the output (Foxglove shows them)")
-    parser.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4")
+    parser.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
+                        help="MCAP chunk compression (default lz4: fast; zstd: smaller)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_config_arguments(parser)
+
+
+def semantics_off_notice(input_path: str, load_instances: bool) -> str:
+    """One line at the start: without a segmenter there are no objects, change events or seat answers."""
+    from data_schemas import topics as T
+    from data_schemas.reader import McapFile
+
+    try:
+        has_masks = T.INSTANCE_IMAGE in McapFile(input_path).topics()
+    except Exception:  # the replay itself reports an unreadable input, with its own message
+        has_masks = False
+    hint = ("the input has recorded instance masks: add --segmenter recorded to use them" if has_masks and
+            load_instances else "the input has no instance masks: use --segmenter yolo, or `scenevggt segment` first")
+    return f"replay: notice: segmenter none, so no objects, change events or seat answers ({hint})"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -54,7 +69,10 @@ def run(args: argparse.Namespace) -> int:
         end=parse_time_bound(args.end) if args.end else None, every=args.every, load_depth=not args.no_depth,
         load_instances=not args.no_instances, outputs=output_topics(args.no_output), with_input=args.with_input,
         force=args.force, compression=args.compression, progress=not args.no_progress)
-    summary = replay(args.input, args.output, config, options, pipeline_factory=load_factory(args.pipeline))
+    factory = load_factory(args.pipeline)
+    if factory is None and config.semantics.segmenter == "none":
+        print(semantics_off_notice(args.input, options.load_instances), file=sys.stderr, flush=True)
+    summary = replay(args.input, args.output, config, options, pipeline_factory=factory)
     if not summary.complete:
         print(f"replay interrupted after {summary.frames_processed}/{summary.frames_total} frames; partial output "
               f"(complete=false) kept as {summary.output}; nothing written at {args.output}", file=sys.stderr)

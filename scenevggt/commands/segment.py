@@ -25,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--imgsz", type=int, default=None, help="network input size (default 640)")
     parser.add_argument("--device", default=None, help="e.g. cpu, cuda:0 (default: Ultralytics chooses)")
     parser.add_argument("--classes", default=None, help="comma-separated COCO class names to keep (default all)")
-    parser.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4")
+    parser.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
+                        help="MCAP chunk compression (default lz4: fast; zstd: smaller)")
     parser.add_argument("--force", action="store_true", help="overwrite OUT.mcap")
 
 

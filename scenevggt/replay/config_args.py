@@ -8,6 +8,9 @@ from typing import Any, Callable
 
 from scenevggt.config import PipelineConfig, load_config
 from scenevggt.errors import ConfigError
+from scenevggt.semantics.config import SEGMENTERS
+
+BACKENDS = ("rgbd", "vggt")
 
 # flag dest -> config key path
 SHORTCUTS = {
@@ -27,9 +30,12 @@ def add_config_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--config", metavar="FILE", help="TOML config file ([geometry], [semantics], seed, ...)")
     g.add_argument("--block-size", type=int, dest="block_size", help="frames per block (geometry.block_size)")
     g.add_argument("--keyframes", type=int, help="keyframes carried between blocks (geometry.keyframes)")
-    g.add_argument("--backend", help="geometry backend: rgbd (CPU, sensor depth) or vggt")
+    g.add_argument("--backend", choices=BACKENDS,
+                   help="geometry backend: rgbd (CPU, sensor depth; the default) or vggt (needs --weights)")
     g.add_argument("--weights", help="VGGT weights: local .safetensors/.pt or a hub id")
-    g.add_argument("--segmenter", help="none, recorded (masks in the input) or yolo")
+    g.add_argument("--segmenter", choices=SEGMENTERS,
+                   help="instance masks: none (the default: no objects or seats), recorded (masks in the input) "
+                        "or yolo (the [yolo] extra)")
     g.add_argument("--device", help="cpu, cuda or cuda:N")
     g.add_argument("--seed", type=int, help="seed for every random choice")
     g.add_argument("--threads", type=int, help="CPU threads for torch / OpenCV")
