@@ -25,6 +25,7 @@ class StatusLine:
         self._last = 0.0
         self._times: deque[tuple[float, int]] = deque(maxlen=32)
         self._shown = False
+        self._started = time.monotonic()
 
     def update(self, *, frames: int, dropped: int, flushed: int, size_bytes: int, skipped: int | None = None,
                force: bool = False) -> None:
@@ -33,9 +34,7 @@ class StatusLine:
         if not self.enabled or (not force and now - self._last < self.interval_s):
             return
         self._last = now
-        t0, f0 = self._times[0]
-        fps = (frames - f0) / (now - t0) if now > t0 else 0.0
-        text = (f"recording: {frames} frames  {fps:5.1f} fps  dropped={dropped}  flushed={flushed}  "
+        text = (f"recording: {frames} frames  {self._rate_text()}  dropped={dropped}  flushed={flushed}  "
                 f"{human_bytes(size_bytes)}")
         if skipped is not None:
             text += f"  pipeline skipped={skipped}"
@@ -45,6 +44,17 @@ class StatusLine:
             self.stream.write(text + "\n")
         self.stream.flush()
         self._shown = True
+
+    def _rate_text(self) -> str:
+        """The recent frame rate; while no new frames come in (e.g. the writer draining after a fast synthetic
+        source), the average since the start, so the line agrees with the final report instead of saying 0."""
+        t0, f0 = self._times[0]
+        t1, f1 = self._times[-1]
+        if t1 > t0 and f1 > f0:
+            return f"{(f1 - f0) / (t1 - t0):5.1f} fps"
+        if t1 > self._started:
+            return f"{f1 / (t1 - self._started):5.1f} fps"
+        return "  --- fps"
 
     def end(self) -> None:
         if self.enabled and self._tty and self._shown:
