@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -12,28 +10,22 @@ from typing import Iterable, Iterator, TypeVar
 from tqdm import tqdm
 
 from data_schemas import CONTRACT_VERSION
+from scenevggt.progress import progress_bar as _progress_bar
+from scenevggt.progress import progress_iter
 
 T = TypeVar("T")
 
 CONVERTER_VERSION = f"0.1.0+contract{CONTRACT_VERSION}"
 
 
-def _quiet(total: int | None) -> bool:
-    if os.environ.get("SCENEVGGT_NO_PROGRESS"):
-        return True
-    return not sys.stderr.isatty() and (total or 0) < 200
-
-
 def progress(items: Iterable[T], total: int | None, desc: str) -> Iterator[T]:
-    """A progress bar on stderr (quiet when stderr is not a terminal and the job is short)."""
-    return iter(tqdm(items, total=total, desc=desc, unit="frame", disable=_quiet(total), file=sys.stderr,
-                     dynamic_ncols=True, leave=False))
+    """A progress bar on stderr when it is a terminal (`scenevggt.progress`); the report is the summary."""
+    return iter(progress_iter(items, total, desc))
 
 
 def progress_bar(total: int | None, desc: str, unit: str = "frame") -> tqdm:
-    """A manually updated bar (`.update(n)`, `.close()`), same quiet rule as `progress`."""
-    return tqdm(total=total, desc=desc, unit=unit, disable=_quiet(total), file=sys.stderr, dynamic_ncols=True,
-                leave=False)
+    """A manually updated bar (`.update(n)`, `.close()`), same terminal-only rule as `progress`."""
+    return _progress_bar(total, desc, unit)
 
 
 @dataclass

@@ -123,10 +123,9 @@ def replay_metadata(config: PipelineConfig, options: ReplayOptions, input_path: 
 
 
 def _progress(total: int, enabled: bool):
-    from tqdm import tqdm
+    from scenevggt.progress import progress_bar
 
-    return tqdm(total=total, unit="frame", desc="replay", file=sys.stderr, disable=not enabled, dynamic_ncols=True,
-                smoothing=0.1)
+    return progress_bar(total, "replay", requested=enabled, smoothing=0.1)  # terminal only; the CLI sums up
 
 
 class _StopRequest:

@@ -266,9 +266,9 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
     source = FrameSource(path)
     frames = source
     if progress:
-        from tqdm import tqdm
+        from scenevggt.progress import progress_iter
 
-        frames = tqdm(source, total=len(source), desc="pipeline", unit="frame", leave=False)
+        frames = progress_iter(source, len(source), "pipeline")  # draws on a terminal only
     for frame in frames:
         pending[frame.timestamp_ns] = GroundTruthFrame(frame.timestamp_ns, frame.instance_ids, frame.gt_T_world_camera,
                                                        frame.intrinsics, depth_at_colour(frame),

@@ -9,7 +9,6 @@ atomic: nothing appears at the target unless the whole file was written.
 from __future__ import annotations
 
 import os
-import sys
 import time
 from dataclasses import dataclass, field
 
@@ -74,9 +73,9 @@ def segment_recording(input_path: str | os.PathLike, output_path: str | os.PathL
     frame_iter = iter(frames)
     bar = None
     if progress:
-        from tqdm import tqdm
+        from scenevggt.progress import progress_bar
 
-        bar = tqdm(total=len(frames), desc="segment", unit="frame", file=sys.stderr, leave=False)
+        bar = progress_bar(len(frames), "segment")  # draws on a terminal only
     try:
         with McapWriter(output_path, meta, force=force, compression=compression) as writer:
             for msg in source.messages(None):
