@@ -16,7 +16,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-diff", type=float, default=0.01,
                         help="max timestamp difference for association, s (default 0.01, evo's default)")
     parser.add_argument("--offset", type=float, default=0.0, help="time offset added to the estimate, s")
-    parser.add_argument("--pose", choices=["raw", "smoothed"], default="raw", help="estimated pose channel")
+    parser.add_argument("--pose", choices=["raw", "smoothed"], default="raw",
+                        help="estimated pose channel (default raw: the backend poses the map is built with)")
     parser.add_argument("--rpe-delta", type=int, default=1, help="RPE frame delta (default 1)")
     parser.add_argument("--recon", action="store_true", help="reconstruction accuracy / completion / Chamfer")
     parser.add_argument("--recon-stride", type=int, default=2, help="GT depth pixel stride (default 2)")

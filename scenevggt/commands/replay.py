@@ -31,7 +31,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="1 = recorded timing, R = R times real time, 0 = as fast as possible (default)")
     parser.add_argument("--start", help="first frame time (see below)")
     parser.add_argument("--end", help="end time, exclusive (see below)")
-    parser.add_argument("--every", type=int, default=1, help="feed every N-th colour frame")
+    parser.add_argument("--every", type=int, default=1, help="feed every N-th colour frame (default 1: all)")
     parser.add_argument("--no-depth", action="store_true", help="do not feed recorded depth to the pipeline")
     parser.add_argument("--no-instances", action="store_true",
                         help="do not feed recorded instance masks to the pipeline")
