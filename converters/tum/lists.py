@@ -78,20 +78,23 @@ def read_list(path: Path, fields: tuple[str, ...], *, name: str | None = None,
         if previous is not None:
             if stamp == previous.stamp_ns:
                 raise InputError(f"{shown}:{number}: duplicate timestamp {parts[0]} (also on line {previous.line})"
-                                 f"{_intervals_hint(rows)}")
+                                 f"{_intervals_hint(rows) if Path(path).name in FPS_LISTS else ''}")
             if stamp < previous.stamp_ns:
                 raise InputError(f"{shown}:{number}: timestamp {parts[0]} is earlier than {previous.stamp_text} on "
-                                 f"line {previous.line} (timestamps must increase){_intervals_hint(rows)}")
+                                 f"line {previous.line} (timestamps must increase)"
+                                 f"{_intervals_hint(rows) if Path(path).name in FPS_LISTS else ''}")
         entries.append(entry)
         previous = entry
     return ListFile(path, entries, header)
 
 
+FPS_LISTS = ("rgb.txt", "depth.txt")  # the lists whose times --fps rebuilds
 MAX_INTERVAL_S = 10.0  # a first column whose every value is in (0, 10] s reads as intervals, not times
 
 
 def _intervals_hint(rows: list[tuple[int, str, list[str]]]) -> str:
-    """'; the column looks like per-frame intervals...' when every first-column value is a small positive number."""
+    """'; the column looks like per-frame intervals...' when every first-column value is a small positive number
+    (said for rgb.txt / depth.txt, the lists --fps renumbers)."""
     values = []
     for _number, _raw, parts in rows:
         try:
