@@ -45,15 +45,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_config_arguments(parser)
 
 
-def semantics_off_notice(input_path: str, load_instances: bool) -> str:
-    """One line at the start: without a segmenter there are no objects, change events or seat answers."""
+def semantics_off_notice(input_path: str, load_instances: bool) -> str | None:
+    """One line at the start: without a segmenter there are no objects, change events or seat answers.
+    None when the input cannot be read: the replay then reports that, as its only line."""
     from data_schemas import topics as T
     from data_schemas.reader import McapFile
+    from scenevggt.errors import ScenevggtError
 
     try:
         has_masks = T.INSTANCE_IMAGE in McapFile(input_path).topics()
-    except Exception:  # the replay itself reports an unreadable input, with its own message
-        has_masks = False
+    except (ScenevggtError, OSError):
+        return None
     hint = ("the input has recorded instance masks: add --segmenter recorded to use them" if has_masks and
             load_instances else "the input has no instance masks: use --segmenter yolo, or `scenevggt segment` first")
     return f"replay: notice: segmenter none, so no objects, change events or seat answers ({hint})"
@@ -71,7 +73,14 @@ def run(args: argparse.Namespace) -> int:
         force=args.force, compression=args.compression, progress=not args.no_progress)
     factory = load_factory(args.pipeline)
     if factory is None and config.semantics.segmenter == "none":
-        print(semantics_off_notice(args.input, options.load_instances), file=sys.stderr, flush=True)
+        from pathlib import Path
+
+        from scenevggt.replay.runner import check_target
+
+        check_target(Path(args.output), Path(args.input), options.force)  # a bad -o stays the only line
+        notice = semantics_off_notice(args.input, options.load_instances)
+        if notice:
+            print(notice, file=sys.stderr, flush=True)
     summary = replay(args.input, args.output, config, options, pipeline_factory=factory)
     if not summary.complete:
         print(f"replay interrupted after {summary.frames_processed}/{summary.frames_total} frames; partial output "

@@ -66,7 +66,8 @@ def incomplete_path(target: str | os.PathLike) -> Path:
     return target.with_name(f"{stem}.incomplete.mcap")
 
 
-def _check_target(target: Path, input_path: Path, force: bool) -> None:
+def check_target(target: Path, input_path: Path, force: bool) -> None:
+    """The output path is usable: not a folder, not there (unless force), not the input, in an existing folder."""
     if target.is_dir():
         raise OutputError(f"{target}: is a directory, expected an output file path")
     if target.exists() and not force:
@@ -164,7 +165,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     options = options or ReplayOptions()
     options.validate()
     input_path, target = Path(input_path), Path(output_path)
-    _check_target(target, input_path, options.force)
+    check_target(target, input_path, options.force)
     source = open_source(input_path, options)
     apply_determinism(config)
     if pipeline is None:
