@@ -16,7 +16,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-diff", type=float, default=0.01,
                         help="max timestamp difference for association, s (default 0.01, evo's default)")
     parser.add_argument("--offset", type=float, default=0.0, help="time offset added to the estimate, s")
-    parser.add_argument("--pose", choices=["raw", "smoothed"], default="raw", help="estimated pose channel")
+    parser.add_argument("--pose", choices=["raw", "smoothed"], default="raw",
+                        help="estimated pose channel (default raw: the backend poses the map is built with)")
     parser.add_argument("--rpe-delta", type=int, default=1, help="RPE frame delta (default 1)")
     parser.add_argument("--recon", action="store_true", help="reconstruction accuracy / completion / Chamfer")
     parser.add_argument("--recon-stride", type=int, default=2, help="GT depth pixel stride (default 2)")
@@ -40,10 +41,13 @@ def format_report(r: dict) -> str:
              f"rotation: ATE RMSE {r['ate_rot_rmse_deg']:.4f} deg (max {r['ate_rot_max_deg']:.4f}), "
              f"RPE RMSE {r['rpe_rot_rmse_deg']:.4f} deg per {r['rpe_delta_frames']} frame"]
     lines += [f"warning: {w}" for w in r.get("warnings", [])]
+    if "alignment_warning" in r:
+        lines.append(f"warning: {r['alignment_warning']}")
     if "recon_chamfer" in r:
-        lines.append(f"reconstruction: accuracy {r['recon_accuracy']:.4f} m, completion {r['recon_completion']:.4f} m, "
-                     f"Chamfer {r['recon_chamfer']:.4f} m ({r['recon_est_points']} est / {r['recon_gt_points']} GT "
-                     f"points)")
+        anchored = " (anchored on the first pose, scale 1)" if r.get("recon_alignment") == "first-pose" else ""
+        lines.append(f"reconstruction{anchored}: accuracy {r['recon_accuracy']:.4f} m, completion "
+                     f"{r['recon_completion']:.4f} m, Chamfer {r['recon_chamfer']:.4f} m ({r['recon_est_points']} "
+                     f"est / {r['recon_gt_points']} GT points)")
     if "objects" in r:
         o = r["objects"]
         seat = "n/a" if o["seat_accuracy"] is None else f"{o['seat_accuracy']:.3f}"

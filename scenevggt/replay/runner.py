@@ -68,7 +68,8 @@ def incomplete_path(target: str | os.PathLike) -> Path:
     return target.with_name(f"{stem}.incomplete.mcap")
 
 
-def _check_target(target: Path, input_path: Path, force: bool) -> None:
+def check_target(target: Path, input_path: Path, force: bool) -> None:
+    """The output path is usable: not a folder, not there (unless force), not the input, in an existing folder."""
     if target.is_dir():
         raise OutputError(f"{target}: is a directory, expected an output file path")
     if target.exists() and not force:
@@ -143,10 +144,9 @@ def replay_metadata(config: PipelineConfig, options: ReplayOptions, input_path: 
 
 
 def _progress(total: int, enabled: bool):
-    from tqdm import tqdm
+    from scenevggt.progress import progress_bar
 
-    return tqdm(total=total, unit="frame", desc="replay", file=sys.stderr, disable=not enabled, dynamic_ncols=True,
-                smoothing=0.1)
+    return progress_bar(total, "replay", requested=enabled, smoothing=0.1)  # terminal only; the CLI sums up
 
 
 class _StopRequest:
@@ -186,7 +186,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     options = options or ReplayOptions()
     options.validate()
     input_path, target = Path(input_path), Path(output_path)
-    _check_target(target, input_path, options.force)
+    check_target(target, input_path, options.force)
     source = open_source(input_path, options)
     if pipeline is None and pipeline_factory is None:
         check_backend_inputs(input_path, source, config, options.progress)
