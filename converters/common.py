@@ -10,8 +10,8 @@ from typing import Iterable, Iterator, TypeVar
 from tqdm import tqdm
 
 from data_schemas import CONTRACT_VERSION
-from scenevggt.progress import progress_bar as _progress_bar
-from scenevggt.progress import progress_iter
+from .progress import progress_bar as _progress_bar
+from .progress import progress_iter
 
 T = TypeVar("T")
 
@@ -19,7 +19,7 @@ CONVERTER_VERSION = f"0.1.0+contract{CONTRACT_VERSION}"
 
 
 def progress(items: Iterable[T], total: int | None, desc: str) -> Iterator[T]:
-    """A progress bar on stderr when it is a terminal (`scenevggt.progress`); the report is the summary."""
+    """A progress bar on stderr when it is a terminal (`converters.progress`); the report is the summary."""
     return iter(progress_iter(items, total, desc))
 
 

@@ -9,7 +9,7 @@ import sys
 
 from conftest import REPO_ROOT
 from replay_testkit import make_input
-from scenevggt.progress import bars_wanted, progress_bar
+from converters.progress import bars_wanted, progress_bar
 
 
 class Terminal(io.StringIO):

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from data_schemas.records import CameraIntrinsics
-from scenevggt.errors import InputError
+from data_schemas.errors import InputError
 
 from .cameras import COLOR_CAMERAS, ROS_DEFAULT, camera_from_name
 

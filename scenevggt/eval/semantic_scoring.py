@@ -302,7 +302,7 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
     source = FrameSource(path)
     frames = source
     if progress:
-        from scenevggt.progress import progress_iter
+        from converters.progress import progress_iter
 
         frames = progress_iter(source, len(source), "pipeline")  # draws on a terminal only
     for frame in frames:

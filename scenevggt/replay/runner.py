@@ -144,7 +144,7 @@ def replay_metadata(config: PipelineConfig, options: ReplayOptions, input_path: 
 
 
 def _progress(total: int, enabled: bool):
-    from scenevggt.progress import progress_bar
+    from converters.progress import progress_bar
 
     return progress_bar(total, "replay", requested=enabled, smoothing=0.1)  # terminal only; the CLI sums up
 

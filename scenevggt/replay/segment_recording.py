@@ -73,7 +73,7 @@ def segment_recording(input_path: str | os.PathLike, output_path: str | os.PathL
     frame_iter = iter(frames)
     bar = None
     if progress:
-        from scenevggt.progress import progress_bar
+        from converters.progress import progress_bar
 
         bar = progress_bar(len(frames), "segment")  # draws on a terminal only
     try:
