@@ -18,6 +18,7 @@ DESCRIPTION = ("Record, convert and deterministically replay RGB(-D) sessions as
 
 COMMANDS = ["demo", "synth", "convert", "info", "replay", "diff", "eval", "regress", "segment", "seats", "record",
             "recover", "live"]
+COMMANDS.append("batch")
 
 
 def build_parser() -> argparse.ArgumentParser:
