@@ -103,19 +103,14 @@ def run_replay_task(task: ReplayTask) -> TaskResult:
     from scenevggt.replay.config_args import built_in_factory, load_factory
     from scenevggt.replay.runner import replay
 
-    from .threads import repin
+    from .threads import pinned
 
     result = TaskResult(task.name, str(task.input), "failed", worker=f"{socket.gethostname()}:{os.getpid()}")
     started = time.perf_counter()
     try:
         if not task.replay_done:
-            factory = load_factory(task.pipeline) or built_in_factory()
-
-            def pinned_factory(config: PipelineConfig):
-                repin()  # replay's determinism step has just set torch / OpenCV to config.threads
-                return factory(config)
-
-            summary = replay(task.input, task.output, task.config, task.options, pipeline_factory=pinned_factory)
+            factory = pinned(load_factory(task.pipeline) or built_in_factory())
+            summary = replay(task.input, task.output, task.config, task.options, pipeline_factory=factory)
             result.frames = summary.frames_processed
             if not summary.complete:
                 result.status = "interrupted"

@@ -54,3 +54,12 @@ def repin() -> None:
     """Restore this worker's pinned count (replay's determinism step sets torch / OpenCV to config.threads)."""
     if _pinned is not None:
         pin_threads(_pinned)
+
+
+def pinned(factory):
+    """A pipeline factory that re-pins this worker's threads first (replay calls it after its determinism step)."""
+    def build(config):
+        repin()
+        return factory(config)
+
+    return build

@@ -18,6 +18,8 @@
     trans_m = 1e-4
 
 `--update` replays, shows what moved against the old golden file, then replaces it.
+With an engine (`scenevggt.batch`: a local process pool or Ray), the entries run in parallel, each in a worker
+(input generation, replay, diff and `--update`'s install included); an entry that cannot run is an `error` row.
 """
 
 from __future__ import annotations
@@ -29,15 +31,15 @@ try:
     import tomllib
 except ImportError:  # Python 3.10
     import tomli as tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable
 
 from scenevggt.config import PipelineConfig, load_config
 from scenevggt.diff import DiffReport, Tolerances, diff_files
-from scenevggt.errors import ConfigError
+from scenevggt.errors import ConfigError, ScenevggtError
 
-from .config_args import load_factory
+from .config_args import built_in_factory, load_factory
 from .options import ReplayOptions, parse_time_bound
 from .runner import replay
 
@@ -65,9 +67,10 @@ class SuiteEntry:
 @dataclass
 class EntryResult:
     entry: SuiteEntry
-    status: str  # pass | regressed | missing-golden | updated | new-golden
+    status: str  # pass | regressed | missing-golden | updated | new-golden | error (parallel runs only)
     report: DiffReport | None
     output: Path | None
+    error: str | None = None  # one line, status error
 
     @property
     def ok(self) -> bool:
@@ -173,9 +176,50 @@ def _install(output: Path, golden: Path) -> None:
     os.replace(tmp, golden)
 
 
+def _absolute(entry: SuiteEntry) -> SuiteEntry:
+    """Paths a worker finds whatever its working folder (Ray workers do not share ours)."""
+    def fix(p: Path | None) -> Path | None:
+        return p.resolve() if p is not None else None
+
+    return replace(entry, golden=fix(entry.golden), input=fix(entry.input), config=fix(entry.config))
+
+
+def run_entry_task(payload: tuple[SuiteEntry, Path, bool]) -> EntryResult:
+    """Worker side of a parallel suite; never raises (what stops an entry is its `error` row)."""
+    from scenevggt.batch.engine import one_line
+    from scenevggt.batch.threads import pinned
+
+    entry, work, update = payload
+    try:
+        factory = pinned(load_factory(entry.pipeline) or built_in_factory())
+        return run_entry(entry, work, update=update, factory=factory)
+    except ScenevggtError as exc:
+        return EntryResult(entry, "error", None, None, one_line(exc))
+    except Exception as exc:  # a pipeline bug on this entry: the other entries still run
+        return EntryResult(entry, "error", None, None, f"{type(exc).__name__}: {one_line(exc)}")
+
+
+def _run_parallel(entries: list[SuiteEntry], work: Path, update: bool, engine,
+                  on_result: Callable[[EntryResult], None] | None) -> list[EntryResult]:
+    from scenevggt.batch.engine import run_tasks
+
+    results: list[EntryResult | None] = [None] * len(entries)
+
+    def done(outcome) -> None:
+        result = outcome.value or EntryResult(entries[outcome.index], "error", None, None, outcome.error)
+        results[outcome.index] = result
+        if on_result:
+            on_result(result)
+
+    run_tasks(run_entry_task, [(_absolute(e), work.resolve(), update) for e in entries], engine, done)
+    return [r for r in results if r is not None]
+
+
 def run_suite(suite_dir: str | os.PathLike, *, update: bool = False, work_dir: str | os.PathLike | None = None,
-              only: list[str] | None = None, on_result: Callable[[EntryResult], None] | None = None
-              ) -> list[EntryResult]:
+              only: list[str] | None = None, on_result: Callable[[EntryResult], None] | None = None,
+              engine=None) -> list[EntryResult]:
+    """Entries in suite order. `engine`: a `scenevggt.batch.engine.EngineSpec` to run them in parallel;
+    None runs them here, one after another (and a bad entry raises)."""
     entries = load_suite(suite_dir)
     if only:
         unknown = sorted(set(only) - {e.name for e in entries})
@@ -190,6 +234,8 @@ def run_suite(suite_dir: str | os.PathLike, *, update: bool = False, work_dir: s
         work = Path(work_dir)
         work.mkdir(parents=True, exist_ok=True)
     try:
+        if engine is not None:
+            return _run_parallel(entries, work, update, engine, on_result)
         results = []
         for entry in entries:
             result = run_entry(entry, work, update=update)
