@@ -42,7 +42,7 @@ class Outcome:
     index: int  # position in the payload list
     value: Any = None  # what the function returned
     error: str | None = None  # one line, when there is no value
-    attempts: int = 1  # how many times a worker started it (local engine; Ray retries on its own)
+    attempts: int | None = None  # how many times a worker started it (local engine; Ray retries on its own)
 
 
 def one_line(exc: BaseException) -> str:

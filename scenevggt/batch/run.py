@@ -94,6 +94,7 @@ def run_batch(plan: list[ReplayTask | TaskResult], outdir: Path, spec: EngineSpe
         task = tasks[outcome.index]
         r = outcome.value if outcome.value is not None else TaskResult(task.name, str(task.input), "failed",
                                                                           error=outcome.error)
+        r.attempts = outcome.attempts
         rows[task.name] = r
         progress.finished(_line(r))
 

@@ -51,6 +51,7 @@ class TaskResult:
     wall_s: float = 0.0
     metrics: dict[str, float | None] = field(default_factory=dict)
     worker: str = ""  # host:pid that ran it
+    attempts: int | None = None  # runs it took (local engine; Ray re-runs a task without telling)
 
     @property
     def ok(self) -> bool:
@@ -119,7 +120,10 @@ def run_replay_task(task: ReplayTask) -> TaskResult:
         result.output = str(task.output)
         gt = ground_truth_for(task) if task.evaluate else None
         if gt is not None:
-            result.metrics = _evaluate(task, gt)
+            try:
+                result.metrics = _evaluate(task, gt)
+            except ScenevggtError as exc:
+                raise type(exc)(f"evaluating {task.output.name} against {gt}: {one_line(exc)}") from None
             result.eval_output = str(task.eval_output)
         result.status = "ok"
     except ScenevggtError as exc:
