@@ -1,10 +1,12 @@
 """batch replay on the local engine with the real pipeline: every output equals a lone `replay` of its input
-(diagnostics aside), evaluations and the summary agree with `scenevggt eval`."""
+(diagnostics aside), evaluations and the summary agree with `scenevggt eval`; the regression suite passes on
+the local engine."""
 
 from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -52,3 +54,11 @@ def test_local_engine_outputs_equal_sequential_replays(sessions, tmp_path, capsy
     assert summary["mean"]["ate_rmse"] == pytest.approx(mean, rel=1e-12)
     assert "mean" in printed and "4 inputs: 4 ok, 0 failed" in printed
     assert all(not r["worker"].endswith(f":{os.getpid()}") for r in rows.values())  # in worker processes
+
+
+def test_regression_suite_passes_on_the_local_engine(tmp_path, capsys):
+    suite = Path(__file__).parent / "regression"
+    assert main(["regress", str(suite), "--engine", "local", "--work", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "PASS  synthetic-short:" in printed and "1 recordings: 1 passed, 0 regressed" in printed
+    assert "entry            status  summary" in printed  # the one table
