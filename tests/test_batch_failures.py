@@ -138,3 +138,73 @@ def test_bad_arguments_are_one_line_errors(tmp_path, capsys, make_args, message)
     err = capsys.readouterr().err.strip()
     assert message in err and len(err.splitlines()) == 1
     assert not (tmp_path / "out" / "summary.json").exists()
+
+
+def test_parallel_regress_updates_goldens_and_isolates_a_broken_entry(tmp_path, capsys):
+    (tmp_path / "inputs").mkdir()
+    make_input(tmp_path / "inputs" / "short.mcap", frames=9)
+    entries = "".join(f'[[recording]]\nname = "{n}"\ninput = "inputs/{f}"\ngolden = "golden/{n}.mcap"\nevery = {e}\n'
+                      for n, f, e in [("short", "short.mcap", 1), ("every2", "short.mcap", 2)])
+    header = ('[defaults]\npipeline = "replay_testkit:make_pipeline"\nset = ["geometry.block_size=4", "threads=1"]\n')
+    (tmp_path / "suite.toml").write_text(header + entries)
+    assert main(["regress", str(tmp_path), "--engine", "local", "--update"]) == 0
+    assert "NEW   short" in capsys.readouterr().out
+    sequential = tmp_path / "seq"
+    assert main(["regress", str(tmp_path), "--work", str(sequential)]) == 0  # goldens = sequential outputs
+    assert_same_replay(tmp_path / "golden" / "every2.mcap", sequential / "every2.mcap")
+    broken = '[[recording]]\nname = "gone"\ninput = "inputs/missing.mcap"\ngolden = "golden/gone.mcap"\n'
+    (tmp_path / "suite.toml").write_text(header + entries + broken)
+    capsys.readouterr()
+    assert main(["regress", str(tmp_path), "--engine", "local"]) == 1
+    out = capsys.readouterr().out
+    assert "PASS  short:" in out and "PASS  every2:" in out and "FAIL  gone:" in out and "missing.mcap" in out
+    table = out[out.index("entry "):]
+    assert [line.split()[:2] for line in table.splitlines()[2:5]] == [["short", "pass"], ["every2", "pass"],
+                                                                       ["gone", "error"]]
+    assert "3 recordings: 2 passed, 1 regressed" in out
+
+
+def test_ctrl_c_stops_every_worker_and_resume_finishes(inputs, tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from test_batch_support import worker_env
+
+    out = tmp_path / "out"
+    extra = make_input(inputs[0].parent / "d.mcap", frames=9)
+    args = [sys.executable, "-m", "scenevggt", "batch", "replay", str(inputs[0].parent), "-o", str(out),
+            "--block-size", "4", "--no-progress", "--pipeline", "test_batch_support:slow_pipeline"]
+    env = dict(os.environ, **worker_env())
+    proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)  # its own process group, as a terminal's job
+    deadline = time.monotonic() + 120
+    while not list(out.glob(".*.incomplete.mcap.*")) and time.monotonic() < deadline:  # a replay is writing
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole group
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "rerun with --resume" in stderr
+    def group_alive() -> bool:
+        try:
+            os.killpg(proc.pid, 0)
+            return True
+        except ProcessLookupError:
+            return False
+
+    deadline = time.monotonic() + 20  # exited workers may sit a moment as zombies until they are reaped
+    while group_alive() and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not group_alive(), "a worker process outlived the batch"
+    summary = rows(out)
+    assert len(summary) == 4 and any(r["status"] in ("interrupted", "not-run") for r in summary.values())
+    assert not list(out.glob(".*.tmp"))  # the interrupted replays kept their work as NAME.incomplete.mcap
+    done = [n for n, r in summary.items() if r["status"] == "ok"]
+    assert main(["batch", "replay", str(inputs[0].parent), "-o", str(out), *SCRIPTED, "--resume"]) == 0
+    reference = sequential([*inputs, extra], tmp_path / "seq")
+    for name in summary:
+        assert_same_replay(reference[name], out / f"{name}.mcap")
+    assert all(rows(out)[n]["status"] == "skipped" for n in done)
+    assert not list(out.glob("*incomplete*"))

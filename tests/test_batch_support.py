@@ -66,3 +66,20 @@ def worker_env() -> dict[str, str]:
     """What a worker process needs to import this tree and the test kits (Ray workers do not get our sys.path)."""
     parts = [str(REPO), str(TESTS)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
     return {"PYTHONPATH": os.pathsep.join(parts)}
+
+
+def slow_pipeline(config):
+    """The scripted pipeline at 0.25 s a frame: a batch that is still running when the test presses Ctrl-C."""
+    import time
+
+    from replay_testkit import make_pipeline
+
+    pipeline = make_pipeline(config)
+    push = pipeline.push
+
+    def slow_push(frame):
+        time.sleep(0.25)
+        return push(frame)
+
+    pipeline.push = slow_push
+    return pipeline

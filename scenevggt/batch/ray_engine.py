@@ -9,12 +9,12 @@ Paths in the payloads must mean the same file on every node: a shared file syste
 
 from __future__ import annotations
 
-import os
 from typing import Any, Callable
 
 from scenevggt.errors import ConfigError
 
 from .engine import EngineSpec, Outcome, one_line
+from .local_engine import cpu_count
 from .threads import pin_task_threads
 
 
@@ -39,7 +39,7 @@ def _init(ray, spec: EngineSpec) -> bool:
     if spec.address:
         kwargs["address"] = spec.address
     else:
-        kwargs["num_cpus"] = spec.max_parallel or os.cpu_count()
+        kwargs["num_cpus"] = spec.max_parallel or cpu_count()
     try:
         ray.init(**kwargs)
     except ConnectionError as exc:
