@@ -20,6 +20,7 @@ import json
 import math
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -38,10 +39,14 @@ for i, path in enumerate(sys.argv[2:]):
 """
 
 
-def _timed(cmd: list[str], env: dict[str, str]) -> float:
+def _timed(cmd: list[str], env: dict[str, str], cpu: list[float]) -> float:
+    """Wall seconds; appends the CPU seconds (user + system) of the process and its reaped descendants."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     started = time.perf_counter()
     done = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     wall = time.perf_counter() - started
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(cmd[:4])}...: exit {done.returncode}\n{done.stdout[-2000:]}\n{done.stderr[-2000:]}")
     return wall
@@ -78,18 +83,20 @@ def main() -> int:
                                                       height=args.height))
             inputs.append(str(path))
         walls: dict[str, list[float]] = {"sequential": [], "local": [], "ray": []}
+        cpus: dict[str, list[float]] = {"sequential": [], "local": [], "ray": []}
         per_session: list[float] = []
         for k in range(args.repeat):
             (root / "seq").mkdir(exist_ok=True)
             code = SEQUENTIAL.replace("*FLAGS", ", ".join(repr(f) for f in FLAGS))
-            walls["sequential"].append(_timed([sys.executable, "-c", code, str(root / "seq"), *inputs], env))
+            walls["sequential"].append(_timed([sys.executable, "-c", code, str(root / "seq"), *inputs], env,
+                                              cpus["sequential"]))
             for engine in ("local", "ray"):
                 if engine == "ray" and args.no_ray:
                     continue
                 out = root / f"{engine}{k}"
                 walls[engine].append(_timed([sys.executable, "-m", "scenevggt", "batch", "replay", *inputs, "-o",
                                              str(out), "--engine", engine, "--no-eval", "--no-progress", *FLAGS],
-                                            env))
+                                            env, cpus[engine]))
                 if engine == "local":
                     rows = json.loads((out / "summary.json").read_text())["inputs"]
                     per_session += [r["wall_s"] for r in rows]
@@ -104,9 +111,11 @@ def main() -> int:
 
     print(f"batch scaling, {args.sessions} synthetic sessions x {args.frames} frames at {args.width}x{args.height}, "
           f"{os.cpu_count()} CPUs (shared machine: compare within this run only), best of {args.repeat}")
-    print(f"{'configuration':<12} {'wall s':>8} {'vs sequential':>14}")
+    print(f"{'configuration':<12} {'wall s':>8} {'vs sequential':>14} {'CPU s':>7}   all walls")
     for name, wall in best.items():
-        print(f"{name:<12} {wall:>8.1f} {wall / best['sequential']:>13.2f}x")
+        print(f"{name:<12} {wall:>8.1f} {wall / best['sequential']:>13.2f}x {min(cpus[name]):>7.1f}   "
+              + ", ".join(f"{w:.1f}" for w in walls[name]))
+    print(f"load average during the run: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"target local <= 0.6x sequential: {ratio:.2f}x -> {'PASS' if ratio <= 0.6 else 'FAIL'}")
     if overhead is not None:
         print(f"target ray overhead <= 5 s over local: {overhead:+.1f} s -> {'PASS' if overhead <= 5 else 'FAIL'}")
@@ -119,7 +128,7 @@ def main() -> int:
 
     result = {"benchmark": "batch_scaling", "machine": platform.node(), "cpus": os.cpu_count(),
               "sessions": args.sessions, "frames": args.frames, "size": [args.width, args.height],
-              "walls_s": walls, "best_s": best, "local_vs_sequential": ratio, "ray_overhead_s": overhead,
+              "walls_s": walls, "cpu_s": cpus, "best_s": best, "loadavg_1min_end": os.getloadavg()[0], "local_vs_sequential": ratio, "ray_overhead_s": overhead,
               "per_session_s": session_s, "projection": projection,
               "targets": {"local_le_0.6x": ratio <= 0.6, "ray_overhead_le_5s": overhead is None or overhead <= 5}}
     path = Path(args.json) if args.json else REPO / "benchmarks" / "results" / "batch_scaling.json"

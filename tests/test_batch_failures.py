@@ -49,6 +49,7 @@ def test_corrupt_input_fails_alone(inputs, tmp_path, capsys):
         assert rows(out)[p.stem]["status"] == "ok"
         assert_same_replay(reference[p.stem], out / p.name)
     assert "4 inputs: 3 ok, 1 failed" in printed
+    assert "[1/4] " in printed and "ETA" in printed and "[4/4] " in printed  # a line per finished input
     assert sorted(f.name for f in out.iterdir()) == sorted(  # nothing half-written left behind
         [*(f"{p.stem}.mcap" for p in inputs), *(f"{p.stem}.eval.json" for p in inputs), "summary.json"])
 
@@ -208,3 +209,20 @@ def test_ctrl_c_stops_every_worker_and_resume_finishes(inputs, tmp_path):
         assert_same_replay(reference[name], out / f"{name}.mcap")
     assert all(rows(out)[n]["status"] == "skipped" for n in done)
     assert not list(out.glob("*incomplete*"))
+
+
+def test_eta_comes_from_the_throughput_so_far(monkeypatch, capsys):
+    from scenevggt.batch import progress as P
+
+    clock = [100.0]
+    monkeypatch.setattr(P.time, "monotonic", lambda: clock[0])
+    bar = P.BatchProgress(10, bar=False)
+    bar.finished("skipped one", counted=False)  # instant: says nothing about the rate
+    assert bar.eta_s() is None
+    clock[0] += 20.0
+    bar.finished("a")
+    bar.finished("b")  # 2 inputs in 20 s, 7 to go
+    assert bar.eta_s() == pytest.approx(70.0)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines == ["[1/10] skipped one", "[2/10] a  ETA 2m40s", "[3/10] b  ETA 1m10s"]
+    assert P.format_duration(7300) == "2h01m"

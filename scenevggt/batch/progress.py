@@ -21,17 +21,18 @@ def format_duration(seconds: float) -> str:
 class BatchProgress:
     """ETA from the throughput so far (finished inputs per second of wall time), so parallelism counts."""
 
-    def __init__(self, total: int, *, desc: str = "batch", out: IO[str] | None = None, bar: bool | None = None,
-                 already_done: int = 0) -> None:
+    def __init__(self, total: int, *, desc: str = "batch", out: IO[str] | None = None,
+                 bar: bool | None = None) -> None:
+        """`bar`: None shows it when stderr is a terminal."""
         from tqdm import tqdm
 
         self.total = total
-        self.done = already_done
+        self.done = 0
         self._fresh = 0  # finished in this run (the ETA's sample)
         self.out = out or sys.stdout
         self.started = time.monotonic()
         show_bar = sys.stderr.isatty() if bar is None else bar
-        self.bar = tqdm(total=total, initial=already_done, desc=desc, unit="input", file=sys.stderr,
+        self.bar = tqdm(total=total, desc=desc, unit="input", file=sys.stderr,
                         disable=not show_bar, dynamic_ncols=True)
 
     def eta_s(self) -> float | None:

@@ -86,7 +86,7 @@ def run_batch(plan: list[ReplayTask | TaskResult], outdir: Path, spec: EngineSpe
     On Ctrl-C the summary is still written (rows not run say `not-run`), then KeyboardInterrupt goes on."""
     tasks = [p for p in plan if isinstance(p, ReplayTask)]
     rows: dict[str, TaskResult] = {p.name: p for p in plan if isinstance(p, TaskResult)}
-    progress = BatchProgress(len(plan), out=None, bar=progress_bar)
+    progress = BatchProgress(len(plan), bar=progress_bar)
     for r in rows.values():
         progress.finished(_line(r), counted=False)
 
@@ -105,7 +105,8 @@ def run_batch(plan: list[ReplayTask | TaskResult], outdir: Path, spec: EngineSpe
         run_tasks(run_replay_task, tasks, spec, done, gpus=gpus)
     finally:
         progress.close()
-        results = [rows.get(p.name) or TaskResult(p.name, str(p.input), "not-run", error="interrupted before it ran")
+        results = [rows.get(p.name) or TaskResult(p.name, str(p.input), "not-run",
+                                                 error="Ctrl-C before it finished")
                    for p in plan]
         write_summary(outdir / SUMMARY_NAME, summarize(results))
     return results

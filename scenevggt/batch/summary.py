@@ -26,8 +26,9 @@ def summarize(results: list[TaskResult]) -> dict[str, Any]:
         values = [r.metrics[name] for r in results if r.ok and r.metrics.get(name) is not None]
         means[name] = sum(values) / len(values) if values else None
     ok = [r for r in results if r.ok]
+    ran = [r for r in results if r.status == "ok"]  # skipped rows took no time
     return {"inputs": [asdict(r) for r in results], "metrics": names, "mean": means,
-            "mean_wall_s": sum(r.wall_s for r in ok) / len(ok) if ok else None,
+            "mean_wall_s": sum(r.wall_s for r in ran) / len(ran) if ran else None,
             "passed": len(ok), "failed": len(results) - len(ok)}
 
 
