@@ -36,7 +36,7 @@ def _complete_output(path: Path) -> bool:
 def _resumed(task: ReplayTask) -> TaskResult | ReplayTask:
     """A skipped row when output (and evaluation, if any) are there; else the task, maybe evaluation only."""
     if not _complete_output(task.output):
-        return replace(task, options=replace(task.options, force=True))  # a file there that is not a complete replay
+        return task
     try:
         gt = ground_truth_for(task) if task.evaluate else None
     except Exception:  # the task will say what is wrong with the input
@@ -56,17 +56,27 @@ def _resumed(task: ReplayTask) -> TaskResult | ReplayTask:
 def plan_tasks(items: list[BatchInput], outdir: Path, make_config: Callable[[tuple[str, ...]], PipelineConfig],
                options: ReplayOptions, *, pipeline: str | None = None, evaluate: bool = True,
                eval_options: EvalOptions | None = None, resume: bool = False) -> list[ReplayTask | TaskResult]:
-    """One entry per input, in order: a task to run, or (resume) the row of one already complete.
+    """One entry per input, in order: a task to run, or the row of one not to run (already complete, with
+    `resume`; an existing output, without `resume` or `force`).
 
-    Paths are absolute, so that a worker on another node (same shared file system) finds them."""
+    Whether an output may be overwritten is decided here, once: the tasks then run with `force`, so that a
+    task re-run after its worker died replaces what its own first run left. Paths are absolute, so that a
+    worker on another node (same shared file system) finds them."""
     outdir = outdir.resolve()
+    forced = replace(options, force=True)
     plan: list[ReplayTask | TaskResult] = []
     for item in items:
         task = ReplayTask(item.name, item.path.resolve(), outdir / f"{item.name}.mcap",
-                          outdir / f"{item.name}.eval.json", make_config(item.sets), options, pipeline,
+                          outdir / f"{item.name}.eval.json", make_config(item.sets), forced, pipeline,
                           item.ground_truth.resolve() if item.ground_truth else None, evaluate,
                           eval_options or EvalOptions())
-        plan.append(_resumed(task) if resume else task)
+        if resume:
+            plan.append(_resumed(task))
+        elif task.output.exists() and not options.force:
+            plan.append(TaskResult(task.name, str(task.input), "failed", error=f"{task.output}: output already "
+                                   f"exists (use --force to overwrite, or --resume to skip it)"))
+        else:
+            plan.append(task)
     return plan
 
 
