@@ -35,7 +35,7 @@ def require_shared(path: Path, what: str) -> Path:
         return path
     reason = (f"{what} not found at {path}: the real-data fixtures are not in the repository, they come from "
               f"the project's shared folder (../shared next to the checkout, or set SCENEVGGT_SHARED); "
-              f"see README 'Tests'")
+              f"see README, 'Run the tests'")
     if fixtures_required():
         pytest.fail(f"{reason} [{REQUIRE_FIXTURES_VAR} is set, so this is a failure]", pytrace=False)
     pytest.skip(reason)
