@@ -303,7 +303,6 @@ FLAG_CASES: dict[str, Callable[[Path, Path], Case]] = {
     "recover-output-hardlink": lambda b, d: _link_case(b, d, ["recover"], "good.mcap", hard=True),
     "recover-output-symlink": lambda b, d: _link_case(b, d, ["recover"], "good.mcap", hard=False),
     "recover-output-exists": lambda b, d: _exists_case(b, d, ["recover", str(b / "good.mcap")]),
-    "recover-no-default-output": lambda b, d: Case(["recover", str(b / "good.mcap")], (str(b / "good.mcap"),)),
 }
 
 

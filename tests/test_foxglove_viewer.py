@@ -31,12 +31,16 @@ def _skip_or_fail(reason: str) -> None:
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory) -> Path:
-    """A fresh small `scenevggt demo` output and its input, with the layout beside them."""
+    """A fresh small `scenevggt demo` output and its input, with the layout beside them.
+
+    The ideal sensor and exact masks: this file tests what the viewer shows of our channels, and its
+    pixel thresholds were measured on that scene; tracking quality on the realistic one is measured elsewhere.
+    """
     from scenevggt.cli import main
 
     folder = tmp_path_factory.mktemp("foxglove_demo")
     assert main(["demo", "-o", str(folder / "demo.mcap"), "--frames", str(DEMO_FRAMES), "--width", "320",
-                 "--height", "240", "--threads", "1", "--no-progress"]) == 0
+                 "--height", "240", "--threads", "1", "--no-progress", "--sensor", "ideal", "--masks", "exact"]) == 0
     shutil.copy(LAYOUT, folder / "foxglove_layout.json")
     return folder
 

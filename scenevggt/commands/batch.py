@@ -54,7 +54,8 @@ def _add_replay_arguments(parser: argparse.ArgumentParser) -> None:
     r.add_argument("--no-output", action="append", default=[], choices=sorted(OUTPUT_NAMES),
                    help="leave an output channel out (repeatable)")
     r.add_argument("--with-input", action="store_true", help="copy colour images + calibration into each output")
-    r.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4")
+    r.add_argument("--compression", choices=["lz4", "zstd", "none"], default="lz4",
+                   help="chunk compression of each output (default lz4)")
     add_config_arguments(parser)
 
 
