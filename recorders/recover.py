@@ -175,7 +175,7 @@ def recover(broken: str | os.PathLike, fixed: str | os.PathLike, *, force: bool 
             copier = _Copier(writer)
             damaged_bytes = 0
             state = {}
-            for record, state in _scan(broken):
+            for record, state in _scan(broken):  # noqa: B007 - the last state is read after the loop
                 if record is None:
                     break
                 if isinstance(record, Chunk):

@@ -46,7 +46,7 @@ def serve(serve_py: Path, folder: Path):
                 break
             except OSError:
                 if time.monotonic() > deadline or proc.poll() is not None:
-                    raise RuntimeError(f"{serve_py} did not start serving {folder}")
+                    raise RuntimeError(f"{serve_py} did not start serving {folder}") from None
                 time.sleep(0.2)
         yield base
     finally:

@@ -185,7 +185,7 @@ def test_writer_records_times_sequences_crcs_and_one_schema_per_type(tmp_path, a
         names = [s.name for s in summary.schemas.values()]
         assert sorted(names) == sorted(set(names))  # one schema record per type
         seqs: dict[str, list[int]] = {}
-        for schema, channel, message in reader.iter_messages(log_time_order=False):
+        for _schema, channel, message in reader.iter_messages(log_time_order=False):
             seqs.setdefault(channel.topic, []).append(message.sequence)
             assert message.publish_time == message.log_time
         assert seqs[T.COLOR_IMAGE] == [1, 2, 3, 4, 5]

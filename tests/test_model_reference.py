@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import torch
 
-from scenevggt.model import VGGT, VGGTConfig, infer, load_vggt, pose_encoding_to_extri_intri
+from scenevggt.model import VGGTConfig, infer, load_vggt, pose_encoding_to_extri_intri
 
 REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "vggt_micro"
 TOLERANCE = 2e-6  # relative to each output's largest value; 0.0 measured here (same torch, CPU, fp32)

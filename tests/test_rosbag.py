@@ -124,7 +124,7 @@ def make_bag(path: Path, flavour: str, *, n: int = 4, color: str = "rgb8", depth
     records: list[tuple[int, str, object]] = []  # (bag time, role, message)
     expected = dict(rgb=[], color_t=[], depth=[], depth_t=[], gt=[], gt_t=[], imu=[])
     T_k_opt = np.eye(4)
-    for parent, child, t, R in CHAIN:
+    for _parent, _child, t, R in CHAIN:
         T_k_opt = T_k_opt @ _se3(t, R)
     for i in range(n):
         t_c = T0 + i * 33_333_000

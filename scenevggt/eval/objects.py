@@ -123,7 +123,7 @@ def _greedy_match(gt_items, est_items, est_positions, radius: float) -> list[tup
             if d <= radius:
                 pairs.append((d, i, j))
     used_g, used_e, out = set(), set(), []
-    for d, i, j in sorted(pairs):
+    for _d, i, j in sorted(pairs):
         if i not in used_g and j not in used_e:
             used_g.add(i)
             used_e.add(j)

@@ -72,5 +72,5 @@ def built_in_factory() -> Callable[[PipelineConfig], Any]:
     try:
         from scenevggt.pipeline.factory import build_pipeline
     except ImportError as exc:
-        raise ConfigError(f"the built-in pipeline is not available ({exc}); give --pipeline MODULE:FUNCTION")
+        raise ConfigError(f"the built-in pipeline is not available ({exc}); give --pipeline MODULE:FUNCTION") from exc
     return build_pipeline

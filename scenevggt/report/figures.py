@@ -202,7 +202,7 @@ def state_runs(timeline: list[tuple[int, list]], key_of, value_of, start_ns: int
     """Per key, the runs of equal value over the timeline: {key: [(t0 s, t1 s, value), ...]}."""
     runs: dict = {}
     times = [(t - start_ns) / 1e9 for t, _ in timeline]
-    for k, (t, items) in enumerate(timeline):
+    for k, (_t, items) in enumerate(timeline):
         t1 = times[k + 1] if k + 1 < len(times) else max(end_s, times[k])
         for item in items:
             key, value = key_of(item), value_of(item)
