@@ -42,6 +42,7 @@ from data_schemas.json_messages import decode_change_events, decode_object_state
 from data_schemas.reader import McapFile
 
 from .alignment import Alignment
+from .free_seat_rates import FreeSeatRates
 
 
 @dataclass
@@ -52,7 +53,7 @@ class ObjectTimelines:
 
 
 @dataclass
-class ObjectMetrics:
+class ObjectMetrics(FreeSeatRates):
     gt_objects: int
     found: int
     missed: int
@@ -75,13 +76,6 @@ class ObjectMetrics:
     def seat_accuracy(self) -> float | None:
         return self.seat_correct / self.seat_answers if self.seat_answers else None
 
-    @property
-    def seat_free_precision(self) -> float | None:
-        return self.seat_free_called_right / self.seat_free_called if self.seat_free_called else None
-
-    @property
-    def seat_free_recall(self) -> float | None:
-        return self.seat_free_found / self.seat_free_gt if self.seat_free_gt else None
 
 
 def read_timelines(path, objects_topic: str, events_topic: str, seats_topic: str) -> ObjectTimelines:

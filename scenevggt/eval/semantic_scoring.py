@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from data_schemas.records import ObjectState, SeatAnswer
+from scenevggt.eval.free_seat_rates import FreeSeatRates
 
 
 @dataclass
@@ -141,7 +142,7 @@ class ChangeOutcome:
 
 
 @dataclass
-class SyntheticScore:
+class SyntheticScore(FreeSeatRates):
     id_switches: dict[int, set[int]]
     merges: dict[int, set[int]]
     changes: list[ChangeOutcome]
@@ -158,15 +159,6 @@ class SyntheticScore:
     def seat_agreement(self) -> float:
         return self.seat_blocks_agreeing / self.seat_blocks if self.seat_blocks else 0.0
 
-    @property
-    def seat_free_precision(self) -> float | None:
-        """Safety: of the seats called free (in blocks with a seat in view), the share that are free GT chairs."""
-        return self.seat_free_called_right / self.seat_free_called if self.seat_free_called else None
-
-    @property
-    def seat_free_recall(self) -> float | None:
-        """Usefulness: of the GT-free chairs in view, the share called free."""
-        return self.seat_free_found / self.seat_free_gt if self.seat_free_gt else None
 
 
 def _in_view(p: np.ndarray, gt: GroundTruthFrame, margin_m: float = 0.15) -> bool:
