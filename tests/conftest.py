@@ -33,9 +33,13 @@ def require_shared(path: Path, what: str) -> Path:
     """`path` (inside the shared folder) if it exists; otherwise skip, or fail when fixtures are required."""
     if path.exists():
         return path
-    reason = (f"{what} not found at {path}: the real-data fixtures are not in the repository, they come from "
-              f"the project's shared folder (../shared next to the checkout, or set SCENEVGGT_SHARED); "
-              f"see README, 'Run the tests'")
+    skip_or_fail(f"{what} not found at {path}: the real-data fixtures are not in the repository, they come from "
+                 f"the project's shared folder (../shared next to the checkout, or set SCENEVGGT_SHARED); "
+                 f"see README, 'Run the tests'")
+
+
+def skip_or_fail(reason: str) -> None:
+    """A missing test prerequisite skips on a user's clone and fails in CI, where everything must be there."""
     if fixtures_required():
         pytest.fail(f"{reason} [{REQUIRE_FIXTURES_VAR} is set, so this is a failure]", pytrace=False)
     pytest.skip(reason)

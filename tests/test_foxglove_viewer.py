@@ -15,18 +15,11 @@ from data_schemas import topics as T
 from data_schemas.messages import decode_frame_transforms
 from data_schemas.reader import McapFile
 
-from conftest import REPO_ROOT, SHARED
+from conftest import REPO_ROOT, SHARED, skip_or_fail
 
 LAYOUT = REPO_ROOT / "foxglove_layout.json"
 VIEWER = SHARED / "viewer"
 DEMO_FRAMES = 45
-
-
-def _skip_or_fail(reason: str) -> None:
-    """Missing shared test tools skip on a clone; CI sets SCENEVGGT_REQUIRE_FIXTURES=1 to refuse that."""
-    if os.environ.get("SCENEVGGT_REQUIRE_FIXTURES") == "1":
-        pytest.fail(f"{reason} (SCENEVGGT_REQUIRE_FIXTURES=1: fixtures are required here)")
-    pytest.skip(reason)
 
 
 @pytest.fixture(scope="module")
@@ -131,13 +124,13 @@ def test_every_topic_schema_field_and_frame_the_layout_names_is_in_a_demo_output
 
 def test_demo_opens_in_a_real_viewer(demo):
     if not (VIEWER / "lichtblick-web" / "index.html").is_file():
-        _skip_or_fail(f"no viewer build at {VIEWER}/lichtblick-web (the shared test tools; see its README)")
+        skip_or_fail(f"no viewer build at {VIEWER}/lichtblick-web (the shared test tools; see its README)")
     if not Path("/usr/bin/chromium").exists() and not shutil.which("chromium"):
-        _skip_or_fail("no chromium (Debian package `chromium`; .ci/run installs it)")
+        skip_or_fail("no chromium (Debian package `chromium`; .ci/run installs it)")
     try:
         from playwright.sync_api import sync_playwright
     except ImportError:
-        _skip_or_fail("playwright is not installed (pip install -e '.[dev]')")
+        skip_or_fail("playwright is not installed (pip install -e '.[dev]')")
     from foxglove_browser import (CHROMIUM, CHROMIUM_ARGS, VIEWPORT, ViewerRun, capture_panels, midtone_fraction,
                                    open_url, panel_looks_filled, read_alerts, seek_to_fraction, serve, viewer_url)
 

@@ -10,26 +10,21 @@ torch build, holds the tighter bound.
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from conftest import SHARED, require_shared
 from scenevggt.model import VGGTConfig, infer, load_vggt, pose_encoding_to_extri_intri
 
-REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "vggt_micro"
+REFERENCE = SHARED / "reference" / "vggt_micro"
 TOLERANCE = 2e-6  # relative to each output's largest value; 0.0 measured here (same torch, CPU, fp32)
 
 
 def _reference_dir() -> Path:
-    if not (REFERENCE / "outputs.npz").is_file():
-        reason = (f"the VGGT reference fixture is not at {REFERENCE} (it comes with the project's shared/ folder "
-                  "beside the checkout, see README 'Tests')")
-        if os.environ.get("SCENEVGGT_REQUIRE_FIXTURES"):
-            pytest.fail(reason)
-        pytest.skip(reason)
+    require_shared(REFERENCE / "outputs.npz", "the VGGT reference fixture (reference/vggt_micro)")
     return REFERENCE
 
 
