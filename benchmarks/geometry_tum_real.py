@@ -6,7 +6,8 @@ Ours: the folder converted with the defaults (`scenevggt convert tum`), replayed
 (`scenevggt replay`), timed end to end (decoding, tracking, map, writing). Open3D: the frame-to-model
 KinectFusion-style pipeline (`open3d.t.pipelines.slam`: point-to-plane ICP against a raycast of a TSDF
 voxel-block grid, the settings of Open3D's reconstruction example) on the same frames (colour frames with
-depth, from the converted file), timed over decoding + tracking + integration + raycasting. Both are
+depth, from the converted file), timed over decoding + tracking + integration + raycasting. Ours is
+scored on its raw poses and on the CCMA-smoothed ones it publishes beside them. All are
 evaluated by `scenevggt.eval` (evo's algorithms) against the sequence's ground truth. The machine may be
 shared: absolute frames/s are noisy, their ratio within one run is what counts.
 """
@@ -57,7 +58,8 @@ def run_ours(recording: Path, work: Path) -> dict:
     summary = replay(recording, out, PipelineConfig(), options)
     wall = time.perf_counter() - t0
     diags = [m.message for m in McapFile(out).messages([T.DIAGNOSTICS])]
-    return {"trajectory": load_trajectory(out, "raw"), "frames": summary.frames_processed, "wall_s": wall,
+    return {"trajectory": load_trajectory(out, "raw"), "smoothed": load_trajectory(out, "smoothed"),
+            "frames": summary.frames_processed, "wall_s": wall,
             "failures": int(diags[-1].get("geometry.odometry_failures", 0)) if diags else 0,
             "colour_only": sum(len(d.get("geometry.colour_only_frames", [])) for d in diags)}
 
@@ -116,7 +118,9 @@ def main() -> int:
         subprocess.run([sys.executable, "-m", "scenevggt", "convert", "tum", args.sequence, "-o", str(recording)],
                        check=True, stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(REPO)})
         gt = load_trajectory(recording, "gt")
-        rows = {"ours (rgbd)": run_ours(recording, work), "Open3D dense SLAM": run_open3d(recording)}
+        ours = run_ours(recording, work)
+        smoothed = {**ours, "trajectory": ours.pop("smoothed")}
+        rows = {"ours (rgbd)": ours, "ours, CCMA-smoothed": smoothed, "Open3D dense SLAM": run_open3d(recording)}
     report = {"sequence": str(args.sequence), "machine": platform.processor() or platform.machine(),
               "cpus": os.cpu_count(), "rows": {}}
     header = (f"{'method':<20} {'frames':>6} {'ATE SE3 m':>10} {'ATE Sim3 m':>10} {'scale':>7} {'RPE m':>8} "

@@ -32,7 +32,7 @@ def depth_at_colour_time(depth: np.ndarray, K: np.ndarray, T_colour_depth: np.nd
     vc = np.rint(P[:, 1] / zc * K[1, 1] + K[1, 2]).astype(np.int64)
     inside = (uc >= 0) & (uc < w) & (vc >= 0) & (vc < h)
     uc, vc, zc = uc[inside], vc[inside], zc[inside]
-    order = np.argsort(-zc, kind="stable")  # far first: the nearest surface is written last and wins
-    out = np.full((h, w), np.nan, np.float32)
-    out[vc[order], uc[order]] = zc[order].astype(np.float32)
-    return out
+    out = np.full(h * w, np.inf, np.float32)
+    np.minimum.at(out, vc * w + uc, zc.astype(np.float32))  # z-buffer: the nearest surface wins
+    out[np.isinf(out)] = np.nan
+    return out.reshape(h, w)

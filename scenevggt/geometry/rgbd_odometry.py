@@ -21,6 +21,35 @@ class OdometryImage:
 
     rgbd: object  # open3d.t.geometry.RGBDImage
     intrinsics: CameraIntrinsics
+    rgb: np.ndarray | None = None  # the uint8 colour it was made from
+    depth: np.ndarray | None = None  # the depth (metres, NaN invalid) it was made from
+
+
+#: Depth units of a stored keyframe: 0.2 mm steps (TUM's 5000 per metre), up to 13 m in uint16.
+_STORED_DEPTH_SCALE = 5000.0
+
+
+@dataclass
+class StoredImage:
+    """An odometry image kept compactly (uint8 colour, uint16 depth: 5 bytes a pixel instead of 16)."""
+
+    rgb: np.ndarray
+    depth_units: np.ndarray
+    intrinsics: CameraIntrinsics
+
+    @staticmethod
+    def of(image: OdometryImage) -> "StoredImage":
+        z = np.nan_to_num(image.depth, nan=0.0) * _STORED_DEPTH_SCALE
+        units = np.clip(np.rint(z), 0, np.iinfo(np.uint16).max).astype(np.uint16)
+        return StoredImage(np.asarray(image.rgb, dtype=np.uint8), units, image.intrinsics)
+
+    def image(self) -> OdometryImage:
+        depth = np.where(self.depth_units > 0, self.depth_units / np.float32(_STORED_DEPTH_SCALE), np.nan)
+        return wrap(self.rgb, depth.astype(np.float32), self.intrinsics)
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.rgb.nbytes + self.depth_units.nbytes)
 
 
 @dataclass
@@ -52,7 +81,7 @@ def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryIma
     z = np.ascontiguousarray(np.nan_to_num(depth, nan=0.0), dtype=np.float32)
     image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3d.core.Tensor(colour)),
                                      o3d.t.geometry.Image(o3d.core.Tensor(z)))
-    return OdometryImage(image, K)
+    return OdometryImage(image, K, np.asarray(rgb, dtype=np.uint8), np.asarray(depth, dtype=np.float32))
 
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
@@ -93,3 +122,17 @@ def register_colour_only(source: OdometryImage, rgb: np.ndarray, K: CameraIntrin
     target = wrap(rgb, np.ones(rgb.shape[:2], np.float32), K)
     loss = odometry.OdometryLossParams(depth_outlier_trunc=1e6)
     return register(source, target, init_T_source_target, "intensity", iterations, depth_max, min_fitness, loss)
+
+
+def information_matrix(source: OdometryImage, target: OdometryImage, T_target_source: np.ndarray,
+                       max_distance: float, depth_max: float = 6.0) -> np.ndarray:
+    """6x6 information of a registration (Open3D's point-to-point correspondence count form), for pose graphs."""
+    import open3d as o3d
+    from open3d.t.pipelines import odometry
+
+    K = o3d.core.Tensor(source.intrinsics.K, o3d.core.float64)
+    T = o3d.core.Tensor(np.asarray(T_target_source, dtype=np.float64), o3d.core.float64)
+    with open3d_single_thread():
+        info = odometry.compute_odometry_information_matrix(source.rgbd.depth, target.rgbd.depth, K, T,
+                                                            float(max_distance), 1.0, float(depth_max))
+    return info.numpy().astype(np.float64)

@@ -20,6 +20,7 @@ import numpy as np
 from data_schemas.records import CameraIntrinsics
 
 from .depth_timing import MIN_OFFSET_S, depth_at_colour_time
+from .keyframe_graph import GraphSettings, KeyframeGraph
 from .motion_model import Velocity
 from .rgbd_odometry import OdometryImage, register, register_colour_only, wrap
 from .rotations import rotation_angle
@@ -39,6 +40,7 @@ class TrackerSettings:
     keyframe_interval: int = 30  # ... or after this many frames
     edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     compensate_depth_time: bool = True
+    graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
 @dataclass
@@ -76,6 +78,9 @@ class KeyframeTracker:
         self.last_depth: tuple[OdometryImage, np.ndarray] | None = None
         self.velocity = Velocity.zero()
         self.failures = 0
+        self.graph = KeyframeGraph(settings.graph)
+        self.keyframe_serial = 0
+        self._correction: np.ndarray | None = None  # set when the last keyframe's pose was corrected by the graph
 
     def _guess(self, t_ns: int) -> np.ndarray:
         _, T_prev, t_prev = self.previous
@@ -91,6 +96,11 @@ class KeyframeTracker:
     def _lagged(self, t_colour_ns: int, t_depth_ns: int | None) -> bool:
         return (self.s.compensate_depth_time and t_depth_ns is not None
                 and abs(t_depth_ns - t_colour_ns) * 1e-9 >= MIN_OFFSET_S)
+
+    def _register(self, source: OdometryImage, target: OdometryImage,
+                  guess: np.ndarray) -> tuple[np.ndarray | None, float]:
+        out = register(source, target, guess, self.s.method, self.s.iterations, self.s.depth_max, self.s.min_fitness)
+        return (out.T_source_target if out.ok else None), out.fitness
 
     def _align(self, source: tuple[OdometryImage, np.ndarray], target: OdometryImage,
                guess: np.ndarray) -> tuple[np.ndarray | None, float]:
@@ -111,6 +121,7 @@ class KeyframeTracker:
             image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
             self._new_keyframe(image, np.eye(4), t_colour_ns,
                                (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None)
+            self.graph.add(self.keyframe_serial, image, np.eye(4), self._register)
             self.last_depth = (image, np.eye(4))
             self.previous = (image, np.eye(4), t_colour_ns)
             return TrackedFrame(np.eye(4), "first", 1.0)
@@ -124,6 +135,9 @@ class KeyframeTracker:
             capture = (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None
             result, image = self._track_rgbd(image, guess, t_colour_ns, capture)
         _, T_prev, t_prev = self.previous
+        if self._correction is not None:  # the velocity is the motion, not the loop correction
+            T_prev = self._correction @ T_prev
+            self._correction = None
         if result.status != "failed":
             self.velocity = Velocity.between(T_prev, result.T_world_camera, (t_colour_ns - t_prev) * 1e-9)
         self.previous = (image, result.T_world_camera, t_colour_ns)
@@ -144,6 +158,7 @@ class KeyframeTracker:
 
     def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: tuple | None = None) -> None:
         self.keyframe = (image, pose)
+        self.keyframe_serial += 1
         self.keyframe_time = t_ns
         self.keyframe_capture = capture  # raw inputs while its depth awaits a better velocity
         self.since_keyframe = 0
@@ -161,6 +176,7 @@ class KeyframeTracker:
         if self.last_depth is not None and self.last_depth[0] is self.keyframe[0]:
             self.last_depth = (image, self.last_depth[1])
         self.keyframe = (image, self.keyframe[1])
+        self.graph.replace_image(self.keyframe_serial, image)
 
     def _track_rgbd(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
                     capture: tuple | None = None) -> tuple[TrackedFrame, OdometryImage]:
@@ -168,6 +184,7 @@ class KeyframeTracker:
         s = self.s
         if self.keyframe is None:  # the sequence started with colour-only frames
             self._new_keyframe(image, guess, t_ns, capture)
+            self.graph.add(self.keyframe_serial, image, guess, self._register)
             return TrackedFrame(guess, "keyframe", 1.0), image
         pose, fitness = self._align(self.keyframe, image, guess)
         if self.reference_fitness is None and pose is not None:
@@ -180,6 +197,7 @@ class KeyframeTracker:
                     image = self._image(*capture, velocity)
                 pose, fitness = self._align(self.keyframe, image, pose)
             self.reference_fitness = fitness
+            self.graph.set_reference_fitness(self.keyframe_serial, fitness)
         weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
         prev_image, T_prev, _ = self.previous
         if weak and prev_image is not None and prev_image is not self.keyframe[0]:
@@ -191,11 +209,18 @@ class KeyframeTracker:
             self.failures += 1
             # Start over from here: a keyframe the camera has left behind would keep failing.
             self._new_keyframe(image, guess, t_ns)
+            self.graph = KeyframeGraph(s.graph)  # no measured link to what came before
+            self.graph.add(self.keyframe_serial, image, guess, self._register)
             return TrackedFrame(guess, "failed", fitness), image
         rel = np.linalg.inv(self.keyframe[1]) @ pose
         far = (np.degrees(rotation_angle(rel[:3, :3])) > s.keyframe_angle_deg
                or np.linalg.norm(rel[:3, 3]) > s.keyframe_distance_m or self.since_keyframe >= s.keyframe_interval)
         if weak or far:
+            tracked_from = self.keyframe_serial
             self._new_keyframe(image, pose, t_ns, capture)
-            return TrackedFrame(pose, "keyframe", fitness), image
+            corrected = self.graph.add(self.keyframe_serial, image, pose, self._register, tracked_from)
+            if not np.array_equal(corrected, pose):
+                self._correction = corrected @ np.linalg.inv(pose)
+                self.keyframe = (image, corrected)
+            return TrackedFrame(corrected, "keyframe", fitness), image
         return TrackedFrame(pose, "tracked", fitness), image

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import random
+import sys
 
 import numpy as np
 
@@ -22,6 +23,8 @@ def apply_determinism(config: PipelineConfig) -> None:
         cv2.setRNGSeed(config.seed)
     except ImportError:  # pragma: no cover - opencv is a core dependency
         pass
+    if not _uses_torch(config) and "torch" not in sys.modules:
+        return  # importing torch costs seconds of start-up that the CPU rgbd path never uses
     try:
         import torch
     except ImportError:  # pragma: no cover - torch is a core dependency
@@ -32,3 +35,8 @@ def apply_determinism(config: PipelineConfig) -> None:
     if hasattr(torch.backends, "cudnn"):
         torch.backends.cudnn.benchmark = False
         torch.backends.cudnn.deterministic = True
+
+
+def _uses_torch(config: PipelineConfig) -> bool:
+    """The VGGT backends and the YOLO segmenter run on torch; the rgbd backend with recorded masks does not."""
+    return config.geometry.backend != "rgbd" or config.semantics.segmenter == "yolo"

@@ -1,0 +1,169 @@
+"""A bounded pose graph over the tracker's keyframes, closed against earlier keyframes nearby.
+
+Frame-to-keyframe tracking keeps per-frame noise from adding up inside one keyframe's life, but the
+chain of keyframes still drifts (a few millimetres of noise per link on a real Kinect: rolling shutter,
+disparity steps). A hand-held session keeps coming back to views it has seen, so each new keyframe is
+also registered against the earlier keyframes its pose says overlap it; a good registration is a loop
+edge, and the graph (odometry edges between consecutive keyframes, loop edges) is optimised with
+Open3D's robust Levenberg-Marquardt, whose line process prunes loop edges that disagree with the rest.
+Only what is tracked after an optimisation sees its correction: emitted poses are never rewritten.
+
+Memory and time stay flat in sequence length: the graph holds the last `window` keyframes; the oldest
+of them is the fixed reference of the optimisation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .rgbd_odometry import OdometryImage, StoredImage, information_matrix
+from .rotations import rotation_angle
+
+
+@dataclass(frozen=True)
+class GraphSettings:
+    window: int = 240  # keyframes kept (poses, and images at 5 bytes a pixel); the oldest is the fixed reference
+    loop_angle_deg: float = 20.0  # an earlier keyframe is a loop candidate within this viewing-direction angle
+    loop_distance_m: float = 0.3  # ... and this distance between camera centres
+    loop_candidates: int = 2  # registrations tried per new keyframe, nearest first
+    skip_recent: int = 2  # the newest keyframes are already chained to the new one
+    loop_min_overlap: float = 0.8  # accepted above this fraction of the candidate's own reference fitness
+    max_correspondence_m: float = 0.03  # the information matrices' inlier distance
+    edge_prune: float = 0.25  # line-process weight below which a loop edge is dropped
+    optimise: bool = True
+
+
+@dataclass
+class _Node:
+    key: int  # the tracker's keyframe serial number
+    stored: StoredImage
+    live: OdometryImage | None  # the Open3D image, kept for the newest keyframe only
+    pose: np.ndarray  # camera-to-world
+    reference_fitness: float  # fitness of the first frame registered against it (1.0 until known)
+
+
+@dataclass
+class _Edge:
+    source: int  # node keys
+    target: int
+    T_target_source: np.ndarray  # maps source-camera points into the target camera
+    information: np.ndarray
+    loop: bool
+
+
+#: register(source image, target image, guess of the target pose in the source) -> (pose or None, fitness)
+Register = Callable[[OdometryImage, OdometryImage, np.ndarray], "tuple[np.ndarray | None, float]"]
+
+
+@dataclass
+class KeyframeGraph:
+    settings: GraphSettings
+    nodes: list[_Node] = field(default_factory=list)
+    edges: list[_Edge] = field(default_factory=list)
+    loops: int = 0  # loop edges accepted over the whole run
+    optimisations: int = 0
+
+    def add(self, key: int, image: OdometryImage, pose: np.ndarray, register: Register,
+            tracked_from: int | None = None) -> np.ndarray:
+        """Add a keyframe tracked from keyframe `tracked_from`; returns its (possibly corrected) pose."""
+        s = self.settings
+        previous = self._node(tracked_from) if tracked_from is not None else None
+        if previous is not None:
+            T_prev_new = np.linalg.inv(previous.pose) @ pose
+            self._connect(self._image(previous), previous.key, key, image, T_prev_new, loop=False)
+        node = _Node(key, StoredImage.of(image), image, np.array(pose, dtype=np.float64), 1.0)
+        found = 0
+        for candidate in self._candidates(pose, {tracked_from} if previous is not None else set()):
+            guess = np.linalg.inv(candidate.pose) @ pose
+            candidate_image = self._image(candidate)
+            T, fitness = register(candidate_image, image, guess)
+            if T is None or fitness < s.loop_min_overlap * candidate.reference_fitness:
+                continue
+            self._connect(candidate_image, candidate.key, key, image, T, loop=True)
+            found += 1
+        for older in self.nodes:
+            older.live = None
+        self.nodes.append(node)
+        if found:
+            self.loops += found
+            if s.optimise:
+                self._optimise()
+        self._trim()
+        return node.pose
+
+    def set_reference_fitness(self, key: int, fitness: float) -> None:
+        node = self._node(key)
+        if node is not None:
+            node.reference_fitness = float(fitness)
+
+    def replace_image(self, key: int, image: OdometryImage) -> None:
+        node = self._node(key)
+        if node is not None:
+            node.stored = StoredImage.of(image)
+            node.live = image if node.live is not None else None
+
+    @property
+    def nbytes(self) -> int:
+        """Host memory held by the stored keyframe images."""
+        return sum(node.stored.nbytes for node in self.nodes)
+
+    @staticmethod
+    def _image(node: _Node) -> OdometryImage:
+        return node.live if node.live is not None else node.stored.image()
+
+    def _node(self, key: int) -> _Node | None:
+        for node in reversed(self.nodes):
+            if node.key == key:
+                return node
+        return None
+
+    def _connect(self, source_image: OdometryImage, source: int, target: int, target_image: OdometryImage,
+                 T_source_target: np.ndarray, loop: bool) -> None:
+        T_target_source = np.linalg.inv(T_source_target)
+        info = information_matrix(source_image, target_image, T_target_source, self.settings.max_correspondence_m)
+        self.edges.append(_Edge(source, target, T_target_source, info, loop))
+
+    def _candidates(self, pose: np.ndarray, exclude: set[int]) -> list[_Node]:
+        s = self.settings
+        older = [n for n in (self.nodes[:-s.skip_recent] if s.skip_recent else self.nodes) if n.key not in exclude]
+        scored = []
+        for node in older:
+            rel = np.linalg.inv(node.pose) @ pose
+            angle = float(np.degrees(rotation_angle(rel[:3, :3])))
+            distance = float(np.linalg.norm(rel[:3, 3]))
+            if angle <= s.loop_angle_deg and distance <= s.loop_distance_m:
+                scored.append((angle / s.loop_angle_deg + distance / s.loop_distance_m, node.key, node))
+        scored.sort(key=lambda item: (item[0], item[1]))
+        return [node for _, _, node in scored[:s.loop_candidates]]
+
+    def _optimise(self) -> None:
+        import open3d as o3d
+
+        reg = o3d.pipelines.registration
+        index = {node.key: i for i, node in enumerate(self.nodes)}
+        graph = reg.PoseGraph()
+        for node in self.nodes:
+            graph.nodes.append(reg.PoseGraphNode(node.pose))
+        for edge in self.edges:
+            if edge.source in index and edge.target in index:
+                graph.edges.append(reg.PoseGraphEdge(index[edge.source], index[edge.target], edge.T_target_source,
+                                                     edge.information, edge.loop))
+        option = reg.GlobalOptimizationOption(max_correspondence_distance=self.settings.max_correspondence_m,
+                                              edge_prune_threshold=self.settings.edge_prune,
+                                              preference_loop_closure=1.0, reference_node=0)
+        with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
+            reg.global_optimization(graph, reg.GlobalOptimizationLevenbergMarquardt(),
+                                    reg.GlobalOptimizationConvergenceCriteria(), option)
+        for node, optimised in zip(self.nodes, graph.nodes):
+            node.pose = np.array(optimised.pose, dtype=np.float64)
+        self.optimisations += 1
+
+    def _trim(self) -> None:
+        if len(self.nodes) <= self.settings.window:
+            return
+        self.nodes = self.nodes[-self.settings.window:]
+        kept = {node.key for node in self.nodes}
+        self.edges = [e for e in self.edges if e.source in kept and e.target in kept]
