@@ -17,7 +17,7 @@ from dataclasses import asdict
 from typing import Any
 
 from .errors import ContractError
-from .records import ChangeEvent, ImuSample, ObjectState, SeatAnswer
+from .records import OBJECT_STATE_NAMES, ChangeEvent, ImuSample, ObjectState, SeatAnswer
 
 _VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
 _OPTIONAL_NUM = {"type": "number", "description": "left out when unknown"}
@@ -26,7 +26,7 @@ _OBJECT_STATE = {
     "type": "object",
     "properties": {
         "object_id": {"type": "integer"}, "class_name": {"type": "string"},
-        "state": {"type": "string", "enum": ["RECENT", "RETAINED", "REMOVED"]},
+        "state": {"type": "string", "enum": list(OBJECT_STATE_NAMES)},
         "confidence": {"type": "number"}, "position": _VEC3, "box_min": _VEC3, "box_max": _VEC3,
         "first_seen_ns": {"type": "integer"}, "last_seen_ns": {"type": "integer"},
         "distance_m": _OPTIONAL_NUM, "bearing_deg": _OPTIONAL_NUM,

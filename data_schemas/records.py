@@ -7,6 +7,7 @@ images are uint8 RGB HxWx3; depth is float32 metres (NaN or 0 = invalid); instan
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -65,7 +66,11 @@ class ImuSample:
     angular_velocity: tuple[float, float, float] | None = None  # rad/s
 
 
-OBJECT_STATE_NAMES = ("RECENT", "RETAINED", "REMOVED")
+# an object's state (paper, Change detection): seen in the last block, kept while unseen, or gone.
+# Written once here; the memory and the message schema read these names.
+ObjectStateName = Literal["RECENT", "RETAINED", "REMOVED"]
+OBJECT_STATE_NAMES = get_args(ObjectStateName)
+RECENT, RETAINED, REMOVED = OBJECT_STATE_NAMES
 
 
 @dataclass
@@ -74,7 +79,7 @@ class ObjectState:
 
     object_id: int
     class_name: str
-    state: str  # one of OBJECT_STATE_NAMES
+    state: ObjectStateName
     confidence: float
     position: tuple[float, float, float]
     box_min: tuple[float, float, float]

@@ -7,34 +7,39 @@ in the comment). Validated once in `validate()` so every module can trust the va
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
+from scenevggt.choices import check_choices
 from scenevggt.errors import ConfigError
 
-KEYFRAME_STRATEGIES = ("orb", "orb_uniform", "previous_block")
-ALIGNMENTS = ("reference", "robust")
-ANCHOR_POSES = ("smoothed", "raw")
-SCALE_SOURCES = ("auto", "sensor", "keyframes", "none")
-CCMA_MODES = ("fill_boundary", "padding", "none")
-CCMA_KERNELS = ("hanning", "pascal", "uniform")
-ROTATION_SMOOTHING = ("chordal", "none")
-RGBD_METHODS = ("hybrid", "point_to_plane", "intensity")
+BackendName = Literal["rgbd", "vggt"]
+KeyframeStrategy = Literal["orb", "orb_uniform", "previous_block"]
+Alignment = Literal["reference", "robust"]
+AnchorPose = Literal["smoothed", "raw"]
+ScaleSource = Literal["auto", "sensor", "keyframes", "none"]
+CcmaMode = Literal["fill_boundary", "padding", "none"]
+CcmaKernel = Literal["hanning", "pascal", "uniform"]
+RotationSmoothing = Literal["chordal", "none"]
+RgbdMethod = Literal["hybrid", "point_to_plane", "intensity"]
+
+BACKENDS = get_args(BackendName)  # for argparse choices
 
 
 @dataclass
 class GeometryConfig:
     block_size: int = 10  # n: frames per block
     keyframes: int = 1  # k: keyframes carried from one block to the next (paper: 0 < k < n)
-    backend: str = "rgbd"  # "rgbd" (CPU, sensor depth) or "vggt"
+    backend: BackendName = "rgbd"  # "rgbd" (CPU, sensor depth) or "vggt"
     weights: str | None = None  # vggt: local .safetensors/.pt or a hub id
 
     # Keyframes: "orb" = the k frames with the most ORB features (paper); "orb_uniform" = the best frame
     # of each of k equal segments; "previous_block" = all n frames of the previous block (authors' code, k = n).
-    keyframe_strategy: str = "orb"
+    keyframe_strategy: KeyframeStrategy = "orb"
     orb_features: int = 5000  # ORB detector cap (cv2.ORB_create nfeatures); high so counts rarely saturate
 
     # Metric scale. "auto": sensor depth when every list frame has it, else keyframe depths (monocular);
     # a metric backend (rgbd) needs no scale. "sensor" / "keyframes" force one; "none" keeps the backend's.
-    scale_source: str = "auto"
+    scale_source: ScaleSource = "auto"
     depth_near: float = 0.1  # metres; sensor depth outside [near, far] is not used for scale
     depth_far: float = 10.0  # authors' CLI default (their class default is 5.0)
     conf_threshold: float = 1.1  # backend depth confidence must exceed this (VGGT's floor is 1.0)
@@ -42,16 +47,16 @@ class GeometryConfig:
 
     # Alignment: "reference" = the paper's Delta through the rolling reference (first keyframe);
     # "robust" = all shared keyframes (chordal rotation mean, median translation; authors' code).
-    alignment: str = "reference"
-    anchor_pose: str = "smoothed"  # which pose of a keyframe anchors the next list (paper: smoothed)
+    alignment: Alignment = "reference"
+    anchor_pose: AnchorPose = "smoothed"  # which pose of a keyframe anchors the next list (paper: smoothed)
 
     # CCMA trajectory smoothing, per block (paper: CCMA defaults, Hann kernel).
     smoothing: bool = True
     ccma_w_ma: int = 5
     ccma_w_cc: int = 3
-    ccma_kernel: str = "hanning"
-    ccma_mode: str = "fill_boundary"  # works for blocks shorter than 2 (w_ma + w_cc + 1) + 1
-    rotation_smoothing: str = "chordal"  # Hann-weighted chordal mean of rotations, or keep them raw
+    ccma_kernel: CcmaKernel = "hanning"
+    ccma_mode: CcmaMode = "fill_boundary"  # works for blocks shorter than 2 (w_ma + w_cc + 1) + 1
+    rotation_smoothing: RotationSmoothing = "chordal"  # Hann-weighted chordal mean of rotations, or keep them raw
 
     # Map: confidence-filtered unprojection with raw poses into a voxel grid (memory ~ scene extent).
     voxel_size: float = 0.03  # metres
@@ -60,7 +65,7 @@ class GeometryConfig:
 
     # rgbd backend (CPU): keyframe-based Open3D RGB-D tracking (rgbd_tracker.py), at a working width.
     rgbd_width: int = 320  # odometry resolution (height keeps the aspect); 0 = the colour resolution
-    rgbd_method: str = "hybrid"
+    rgbd_method: RgbdMethod = "hybrid"
     rgbd_iterations: tuple[int, ...] = (30, 20, 10, 5)  # per pyramid level, coarse to fine (Open3D order);
     # 4 levels (coarsest 40 px wide at 320) converge from a constant-velocity guess at turns up to ~170 deg/s
     rgbd_keyframe_interval: int = 30  # at most this many frames are tracked against one keyframe
@@ -82,19 +87,11 @@ class GeometryConfig:
         self.validate()
 
     def validate(self) -> None:
-        problems = []
+        problems = check_choices(self)
         if self.block_size < 1:
             problems.append(f"block_size must be >= 1 (got {self.block_size})")
-        if self.keyframe_strategy not in KEYFRAME_STRATEGIES:
-            problems.append(f"keyframe_strategy {self.keyframe_strategy!r} is not one of {KEYFRAME_STRATEGIES}")
-        elif self.keyframe_strategy != "previous_block" and not 1 <= self.keyframes <= self.block_size:
+        if self.keyframe_strategy != "previous_block" and not 1 <= self.keyframes <= self.block_size:
             problems.append(f"keyframes must be in [1, block_size={self.block_size}] (got {self.keyframes})")
-        for name, allowed in (("backend", ("rgbd", "vggt")), ("scale_source", SCALE_SOURCES),
-                              ("alignment", ALIGNMENTS), ("anchor_pose", ANCHOR_POSES), ("ccma_mode", CCMA_MODES),
-                              ("ccma_kernel", CCMA_KERNELS), ("rotation_smoothing", ROTATION_SMOOTHING),
-                              ("rgbd_method", RGBD_METHODS)):
-            if getattr(self, name) not in allowed:
-                problems.append(f"{name} {getattr(self, name)!r} is not one of {allowed}")
         if not 0 <= self.depth_near < self.depth_far:
             problems.append(f"need 0 <= depth_near < depth_far (got {self.depth_near}, {self.depth_far})")
         if not 0 <= self.conf_drop_fraction < 1:

@@ -19,6 +19,7 @@ associated -> c -= eta (per such frame, or once per block); c at 0 -> REMOVED.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -28,6 +29,8 @@ from data_schemas.records import CameraIntrinsics, ChangeEvent
 from .memory_object import RECENT, REMOVED, RETAINED, MemoryObject
 from .object_memory import ObjectMemory
 from .visibility import object_visibility
+
+DecayUnit = Literal["frame", "block"]  # paper: per frame without an associated detection; authors: per block
 
 
 @dataclass
@@ -44,17 +47,24 @@ class FrameView:
 
 @dataclass
 class DecayRules:
-    eta: float = 0.1
-    decay_unit: str = "frame"  # "frame" or "block"
-    depth_tolerance_m: float = 0.001
-    tau_vis: float = 0.0
-    tau_area: float = 0.0
-    untracked_counts_as_detection: bool = True
-    association_overlap: float = 0.25
-    removed_epsilon: float = 1e-5
-    moved_radius_m: float = 5.0
+    """The state-update rule; also the config section [semantics.decay], where the pipeline's tolerances
+    replace the paper's zeros (see `semantics.config`)."""
+
+    eta: float = 0.1  # confidence decay per miss
+    decay_unit: DecayUnit = "frame"  # "frame" (paper) or "block" (authors)
+    depth_tolerance_m: float = 0.001  # delta of z_proj <= z_obs + delta (paper: 1 mm)
+    tau_vis: float = 0.0  # decay only if f_vis > tau_vis (paper 0; authors 0.5)
+    tau_area: float = 0.0  # skip decay when the visible projection covers <= this fraction of the image
+    untracked_counts_as_detection: bool = True  # an "untracked" same-class mask over the object's projection
+    association_overlap: float = 0.25  # ... covering this fraction of its visible points counts as seeing it
+    removed_epsilon: float = 1e-5  # c <= this is REMOVED (authors)
+    moved_radius_m: float = 5.0  # a removed object and a same-class newcomer within this distance = "moved"
+    # ... and farther apart than this (nearer, re-identification would have joined them; the pipeline sets
+    # it to semantics.reid.chamfer_threshold_m)
     min_moved_distance_m: float = 0.3
-    min_missable_pixels: int = 0  # a visible projection smaller than this is no evidence of absence
+    # a visible projection smaller than this is no evidence of absence (the pipeline sets it to
+    # semantics.min_mask_pixels: the segmenter drops smaller masks)
+    min_missable_pixels: int = 0
     min_missable_fraction: float = 0.0  # ... nor one smaller than this share of the image
     depth_tolerance_per_m: float = 0.0  # the depth tolerance grows by this per metre of depth
     pose_sigma_m: float = 0.0  # the block's pose uncertainty: added to the depth tolerance ...

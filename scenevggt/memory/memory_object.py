@@ -6,9 +6,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from data_schemas.records import RECENT, REMOVED, RETAINED, ObjectStateName
+
 from .robust_box import robust_box
 
-RECENT, RETAINED, REMOVED = "RECENT", "RETAINED", "REMOVED"
+__all__ = ["RECENT", "REMOVED", "RETAINED", "MemoryObject"]
 
 
 @dataclass
@@ -20,7 +22,7 @@ class MemoryObject:
     first_seen_ns: int
     last_seen_ns: int
     last_seen_block: int
-    state: str = RECENT
+    state: ObjectStateName = RECENT
     confidence: float = 1.0
     removed_ns: int | None = None
     moved_to: int | None = None  # set once a "moved" event paired this (removed) object with a newcomer

@@ -8,8 +8,11 @@ object's stored history) under a threshold (0.3 m).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
+
+ChamferMode = Literal["mean", "min"]
 
 
 def _volumes(a_min, a_max, b_min, b_max) -> tuple[float, float, float]:
@@ -78,12 +81,17 @@ class ReidTarget:
 
 @dataclass
 class ReidParams:
-    iou_threshold: float = 0.3
-    use_iou: bool = True
-    containment_threshold: float | None = 0.6  # None: IoU only (the paper)
-    containment_margin_m: float = 0.05
-    chamfer_threshold_m: float = 0.3
-    chamfer_mode: str = "mean"
+    """The re-identification rule; also the config section [semantics.reid]."""
+
+    iou_threshold: float = 0.3  # 3D box IoU above which a new tracklet joins an object (paper; absent in code)
+    use_iou: bool = True  # authors' code: False (Chamfer only)
+    # ours, besides IoU: intersection over the smaller box. A partly occluded view (a chair behind its
+    # sitter) has a small box inside the full view's box; IoU alone misses that. None = IoU only (paper).
+    containment_threshold: float | None = 0.6
+    containment_margin_m: float = 0.05  # boxes grow by this for the containment test
+    chamfer_threshold_m: float = 0.3  # paper and authors
+    chamfer_mode: ChamferMode = "mean"  # "mean" (paper: Chamfer) or "min" (authors: min of directed means)
+    use_median: bool = True  # the per-frame descriptor: median point (paper) or mean point (authors)
 
 
 def match_score(c: ReidCandidate, t: ReidTarget, params: ReidParams) -> tuple[bool, float, float]:

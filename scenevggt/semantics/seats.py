@@ -25,16 +25,18 @@ from .ego import distance_and_bearing
 
 @dataclass
 class SeatRule:
+    """The free-seat rule; also the config section [semantics.seats]."""
+
     seat_classes: list[str] = field(default_factory=lambda: ["chair", "couch", "bench"])
     occupant_classes: list[str] = field(default_factory=lambda: ["person", "backpack", "handbag", "suitcase"])
-    occupant_fraction: float = 0.2
-    margin_m: float = 0.05
-    headroom_m: float = 1.0
-    min_height_fraction: float = 0.3
-    max_age_s: float = 2.0
-    quantile: float = 0.02
-    contact_m: float = 0.1
-    contact_fraction: float = 0.5
+    occupant_fraction: float = 0.2  # share of an occupant's points inside the seat's column that occupies it
+    margin_m: float = 0.05  # the seat footprint grows by this before the test
+    headroom_m: float = 1.0  # how far above the seat's top an occupant's points may reach
+    min_height_fraction: float = 0.3  # the seat's lowest share of its height (legs) is not part of the column
+    max_age_s: float = 2.0  # a seat not observed within this time is "unknown"
+    quantile: float = 0.02  # boxes span the [q, 1-q] quantiles (the pipeline sets semantics.box_quantile)
+    contact_m: float = 0.1  # contact test: seat points this close to an occupant ...
+    contact_fraction: float = 0.5  # ... making up this share of the seat's points occupy it
     occupant_min_confidence: float = 0.5  # a remembered occupant decayed to this or below is probably gone
 
 

@@ -34,11 +34,13 @@ class ListTracking:
 
 @dataclass
 class TrackingParams:
-    grid_step_px: int = 16
-    min_query_points: int = 8
-    max_query_points: int = 4000
-    track_conf_threshold: float = 0.1
-    min_votes: int = 1
+    """Query points and voting; also the config section [semantics.tracking]."""
+
+    grid_step_px: int = 16  # uniform grid on colour pixels (authors: 20 px on the 518-wide model input)
+    min_query_points: int = 8  # a mask with fewer grid points gets a finer grid of its own
+    max_query_points: int = 4000  # bounds the track call's cost
+    track_conf_threshold: float = 0.1  # paper and authors: keep tracked points with confidence > 0.1
+    min_votes: int = 1  # a mask needs at least this many supporting points to take a tracklet
 
 
 def track_list(masks: list[list[InstanceMask]], shape: tuple[int, int],
