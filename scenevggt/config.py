@@ -9,9 +9,14 @@ TOML layout (every key optional; unknown keys are an error so typos never pass s
     block_size = 10
     [semantics]
     segmenter = "none"
+    [semantics.reid]
+    chamfer_threshold_m = 0.3
 
 Sections are read generically from the dataclass fields, so the geometry and semantics owners can add
-fields to their dataclasses without touching this file. Precedence: defaults < TOML file < flags.
+fields to their dataclasses without touching this file; a `Literal` annotation lists a string option's
+values. Precedence: defaults < TOML file < flags. A section class may declare `LEGACY_KEYS` (old key ->
+its new dotted place: loaded with a ConfigDeprecationWarning) and `DERIVED` (fields that follow another
+setting: refused as keys, left out of the written config).
 """
 
 from __future__ import annotations
@@ -27,18 +32,22 @@ except ImportError:  # Python 3.10
     import tomli as tomllib
 import types
 import typing
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
+from scenevggt.choices import choice_error
 from scenevggt.errors import ConfigError
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.semantics.config import SemanticsConfig
 
 SECTIONS = ("geometry", "semantics")
 _DEVICE = re.compile(r"^(cpu|cuda(:\d+)?|mps)$")
-KNOWN_BACKENDS = ("rgbd", "vggt")
-KNOWN_SEGMENTERS = ("none", "recorded", "yolo")
+
+
+class ConfigDeprecationWarning(FutureWarning):
+    """A config key that still loads but has moved (shown by default: FutureWarning is for users)."""
 
 
 @dataclass
@@ -50,8 +59,16 @@ class PipelineConfig:
     device: str = "cpu"  # "cpu", "cuda", "cuda:N"
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able dict (tuples become lists); `from_dict(to_dict())` round-trips."""
-        return _jsonable(dataclasses.asdict(self))
+        """Plain JSON-able dict (tuples become lists, DERIVED fields left out); `from_dict(to_dict())`
+        round-trips."""
+        values = _jsonable(dataclasses.asdict(self))
+        for path in _derived_paths():
+            *parents, name = path.split(".")
+            table = values
+            for part in parents:
+                table = table[part]
+            table.pop(name, None)
+        return values
 
     def to_json(self) -> str:
         """Canonical text (sorted keys): the form stored in output metadata and compared by diff."""
@@ -59,8 +76,9 @@ class PipelineConfig:
 
     @staticmethod
     def from_dict(values: dict[str, Any], where: str = "config") -> "PipelineConfig":
+        """From `to_dict()` output, or a config written by the first release (flat keys, with a warning)."""
         config = PipelineConfig()
-        update_from_dict(config, values, where)
+        update_from_dict(config, upgrade_legacy_keys(values, where), where)
         validate(config)
         return config
 
@@ -79,10 +97,65 @@ def _field_types(obj: Any) -> dict[str, Any]:
     return {f.name: hints.get(f.name, Any) for f in dataclasses.fields(obj)}
 
 
+def _section_classes() -> dict[str, type]:
+    hints = typing.get_type_hints(PipelineConfig)
+    return {name: hints[name] for name in SECTIONS}
+
+
+def _derived_paths() -> dict[str, str]:
+    """Full dotted key of every DERIVED field -> the full key of the setting it follows."""
+    return {f"{section}.{path}": f"{section}.{source}" for section, cls in _section_classes().items()
+            for path, source in getattr(cls, "DERIVED", {}).items()}
+
+
+def _legacy_paths() -> dict[str, str]:
+    """Full dotted old key -> its full dotted place now."""
+    return {f"{section}.{old}": f"{section}.{new}" for section, cls in _section_classes().items()
+            for old, new in getattr(cls, "LEGACY_KEYS", {}).items()}
+
+
+def _warn_moved(where: str, old: str, new: str) -> None:
+    warnings.warn(f"{where}: config key {old} is deprecated and goes in the next release; use {new} "
+                  f"([{new.rpartition('.')[0]}] {new.rpartition('.')[2]})", ConfigDeprecationWarning, stacklevel=4)
+
+
+def upgrade_legacy_keys(values: dict[str, Any], where: str = "config", warn: bool = True) -> dict[str, Any]:
+    """A copy of a (TOML) dict with the first release's flat keys moved to their sections (each one warned
+    about unless `warn` is False); an old key given together with its new place is an error."""
+    if not isinstance(values, dict):
+        return values
+    out = dict(values)
+    for old, new in _legacy_paths().items():
+        section, _, key = old.partition(".")
+        table = out.get(section)
+        if not isinstance(table, dict) or key not in table:
+            continue
+        table = out[section] = dict(table)
+        value = table.pop(key)
+        *parents, leaf = new.split(".")[1:]
+        target, place = table, section
+        for part in parents:
+            place = f"{place}.{part}"
+            if not isinstance(target.get(part, {}), dict):
+                raise ConfigError(f"{where}: {place}: expected a table, got {target[part]!r}")
+            target[part] = dict(target.get(part, {}))
+            target = target[part]
+        if leaf in target:
+            raise ConfigError(f"{where}: {old} and {new} are the same setting; give only {new}")
+        if warn:
+            _warn_moved(where, old, new)
+        target[leaf] = value
+    return out
+
+
 def _coerce(value: Any, annotation: Any, where: str) -> Any:
     """Check (TOML values) or convert (flag strings) `value` to the field's declared type."""
     origin = typing.get_origin(annotation)
     args = typing.get_args(annotation)
+    if origin is typing.Literal:
+        if value not in args:
+            raise ConfigError(choice_error(where, value, args))
+        return value
     if origin in (typing.Union, types.UnionType):
         if value is None or (isinstance(value, str) and value.lower() in ("none", "null") and type(None) in args):
             if type(None) in args:
@@ -158,20 +231,30 @@ def update_from_dict(obj: Any, values: dict[str, Any], where: str) -> None:
     if not isinstance(values, dict):
         raise ConfigError(f"{where}: expected a table, got {values!r}")
     types_ = _field_types(obj)
+    derived = _derived_paths()
     for key, value in values.items():
+        name = f"{where}.{key}" if where != "config" else key
         if key not in types_:
-            known = ", ".join(sorted(types_))
+            known = ", ".join(sorted(k for k in types_ if f"{where}.{k}" not in derived))
             raise ConfigError(f"{where}: unknown key {key!r} (known: {known})")
+        if name in derived:
+            raise ConfigError(f"{name} is not a setting of its own: it follows {derived[name]}")
         current = getattr(obj, key)
         if dataclasses.is_dataclass(current):
-            update_from_dict(current, value, f"{where}.{key}" if where != "config" else key)
+            update_from_dict(current, value, name)
         else:
-            name = f"{where}.{key}" if where != "config" else key
             setattr(obj, key, _coerce(value, types_[key], name))
 
 
 def set_value(config: PipelineConfig, dotted: str, value: Any) -> None:
     """`--set section.key=value` / flag override; strings are converted to the field's type."""
+    moved = _legacy_paths().get(dotted)
+    if moved is not None:
+        _warn_moved("--set", dotted, moved)
+        dotted = moved
+    derived = _derived_paths()
+    if dotted in derived:
+        raise ConfigError(f"{dotted} is not a setting of its own: it follows {derived[dotted]}")
     parts = dotted.split(".")
     obj: Any = config
     for i, part in enumerate(parts):
@@ -211,14 +294,8 @@ def validate(config: PipelineConfig) -> None:
         raise ConfigError(f"device must be cpu, cuda, cuda:N or mps, got {config.device!r}")
     _check_device_present(config.device)
     g, s = config.geometry, config.semantics
-    if getattr(g, "block_size", 1) < 1:
-        raise ConfigError(f"geometry.block_size must be >= 1, got {g.block_size}")
     if getattr(g, "keyframes", 0) < 0:
         raise ConfigError(f"geometry.keyframes must be >= 0, got {g.keyframes}")
-    if getattr(g, "backend", "rgbd") not in KNOWN_BACKENDS:
-        raise ConfigError(f"geometry.backend must be one of {', '.join(KNOWN_BACKENDS)}, got {g.backend!r}")
-    if getattr(s, "segmenter", "none") not in KNOWN_SEGMENTERS:
-        raise ConfigError(f"semantics.segmenter must be one of {', '.join(KNOWN_SEGMENTERS)}, got {s.segmenter!r}")
     for section in (g, s):
         check = getattr(section, "validate", None)
         if callable(check):
@@ -261,6 +338,7 @@ def load_config(path: str | os.PathLike | None = None, *, sets: Iterable[str] = 
             raise ConfigError(f"{p}: not valid TOML ({exc})") from None
         except OSError as exc:
             raise ConfigError(f"{p}: cannot read config ({exc.strerror})") from None
+        data = upgrade_legacy_keys(data, str(p))
         try:
             update_from_dict(config, data, "config")
         except ConfigError as exc:

@@ -8,6 +8,7 @@ import pytest
 from data_schemas.records import CameraIntrinsics, Frame
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import ConfigError, PipelineError
+from scenevggt.memory.change_detector import DecayRules
 from scenevggt.semantics.config import SemanticsConfig
 from scenevggt.semantics.oracle import oracle_block
 from scenevggt.semantics.stage import SemanticResult, SemanticStage
@@ -127,8 +128,8 @@ def test_none_segmenter_returns_empty_results_and_bad_config_is_refused():
     assert r.instance_ids == [None] * 5 and r.objects == [] and r.seats == []
     with pytest.raises(ConfigError, match="segmenter"):
         SemanticStage(SemanticsConfig(segmenter="sam"), seed=0)
-    with pytest.raises(ConfigError, match="decay_unit"):
-        SemanticStage(SemanticsConfig(segmenter="recorded", decay_unit="hour"), seed=0)
+    with pytest.raises(ConfigError, match="decay.decay_unit must be one of 'frame', 'block', got 'hour'"):
+        SemanticStage(SemanticsConfig(segmenter="recorded", decay=DecayRules(decay_unit="hour")), seed=0)
 
 
 def test_recorded_segmenter_needs_the_instance_channel():
@@ -141,4 +142,4 @@ def test_recorded_segmenter_needs_the_instance_channel():
 
 def test_pipeline_config_carries_the_semantics_config():
     assert PipelineConfig().semantics.segmenter == "none"
-    assert SemanticsConfig().reid_chamfer_threshold_m == 0.3 and SemanticsConfig().track_conf_threshold == 0.1
+    assert SemanticsConfig().reid.chamfer_threshold_m == 0.3 and SemanticsConfig().tracking.track_conf_threshold == 0.1

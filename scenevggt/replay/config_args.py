@@ -8,9 +8,8 @@ from typing import Any, Callable
 
 from scenevggt.config import PipelineConfig, load_config
 from scenevggt.errors import ConfigError
+from scenevggt.geometry.config import BACKENDS
 from scenevggt.semantics.config import SEGMENTERS
-
-BACKENDS = ("rgbd", "vggt")
 
 # flag dest -> config key path
 SHORTCUTS = {

@@ -72,20 +72,11 @@ class SemanticStage:
         self._pending: list[list] = []  # deferred new-object candidates: [class, position, blocks deferred]
         self._pending_seen: list[list] = []
         self._up_sum = np.zeros(3)
-        c = config
-        self._tracking = TrackingParams(c.grid_step_px, c.min_query_points, c.max_query_points,
-                                        c.track_conf_threshold, c.min_votes)
-        self._reid = ReidParams(c.reid_iou_threshold, c.reid_use_iou, c.reid_containment_threshold,
-                                c.reid_containment_margin_m, c.reid_chamfer_threshold_m, c.reid_chamfer_mode)
-        self._decay = DecayRules(c.eta, c.decay_unit, c.depth_tolerance_m, c.tau_vis, c.tau_area,
-                                 c.untracked_counts_as_detection, c.association_overlap, c.removed_epsilon,
-                                 c.moved_radius_m, c.reid_chamfer_threshold_m, c.min_mask_pixels,
-                                 c.min_missable_fraction, c.depth_tolerance_per_m, c.pose_sigma_m, c.pose_sigma_deg,
-                                 c.min_absence_share, c.max_block_decay)
-        self._seats = SeatRule(list(c.seat_classes), list(c.occupant_classes), c.occupant_fraction, c.seat_margin_m,
-                               c.seat_headroom_m, max_age_s=c.seat_max_age_s, quantile=c.box_quantile,
-                               contact_m=c.seat_contact_m, contact_fraction=c.seat_contact_fraction,
-                               occupant_min_confidence=c.seat_occupant_min_confidence)
+        # the config's sections are the rules; `rules` fills in the fields that follow a stage setting
+        self._tracking: TrackingParams = config.rules("tracking")
+        self._reid: ReidParams = config.rules("reid")
+        self._decay: DecayRules = config.rules("decay")
+        self._seats: SeatRule = config.rules("seats")
 
     # ------------------------------------------------------------------ public
     def process(self, block: BlockGeometry) -> SemanticResult:
@@ -199,7 +190,7 @@ class SemanticStage:
                 if len(p) == 0:
                     continue
                 pts.append(p)
-                meds.append(np.median(p, axis=0) if c.reid_use_median else p.mean(axis=0))
+                meds.append(np.median(p, axis=0) if c.reid.use_median else p.mean(axis=0))
                 ts.append(block.frames[s].timestamp_ns)
             out.append(_Lifted(np.concatenate(pts), np.stack(meds).astype(np.float32), ts, whole) if pts else None)
         return out
@@ -289,7 +280,7 @@ class SemanticStage:
         if not ambiguous or c.max_defer_blocks <= 0:
             return False
         for entry in self._pending:
-            if entry[0] == class_name and float(np.linalg.norm(entry[1] - where)) <= c.reid_chamfer_threshold_m:
+            if entry[0] == class_name and float(np.linalg.norm(entry[1] - where)) <= c.reid.chamfer_threshold_m:
                 entry[1], entry[2] = where, entry[2] + 1
                 self._pending_seen.append(entry)
                 return entry[2] <= c.max_defer_blocks
@@ -348,7 +339,7 @@ class SemanticStage:
         out = []
         for m_idx, t_idx in enumerate(tracking.assignment[s]):
             m = masks[s][m_idx]
-            if t_idx >= 0 or m.class_name not in c.occupant_classes:
+            if t_idx >= 0 or m.class_name not in c.seats.occupant_classes:
                 continue
             conf = block.depth_conf[s] if block.depth_conf is not None else None
             out.append(lift_mask(m.mask, block.depth[s], conf, block.intrinsics[s], block.T_world_camera_raw[s],
@@ -367,8 +358,8 @@ class SemanticStage:
         rel = np.einsum("nji,njk->nik", raw[:, :3, :3], smooth[:, :3, :3])
         cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
         dr = float(np.degrees(np.max(np.arccos(cos))))
-        return replace(self._decay, pose_sigma_m=self.config.pose_sigma_m + dt,
-                       pose_sigma_deg=self.config.pose_sigma_deg + dr)
+        return replace(self._decay, pose_sigma_m=self._decay.pose_sigma_m + dt,
+                       pose_sigma_deg=self._decay.pose_sigma_deg + dr)
 
     def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
         start = block.num_keyframes
