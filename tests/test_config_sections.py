@@ -4,11 +4,14 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import warnings
 
 import pytest
 
+from data_schemas import topics as T
 from scenevggt.config import ConfigDeprecationWarning, PipelineConfig, load_config
+from scenevggt.diff.metadata import compare_metadata
 from scenevggt.errors import ConfigError
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.memory.change_detector import DecayRules
@@ -167,3 +170,18 @@ def test_written_config_leaves_derived_fields_out():
     assert "min_moved_distance_m" not in semantics["decay"] and "min_missable_pixels" not in semantics["decay"]
     assert "quantile" not in semantics["seats"]
     assert semantics["decay"]["pose_sigma_m"] == 0.02 and semantics["reid"]["chamfer_threshold_m"] == 0.3
+
+
+def test_diff_reads_a_first_release_config_in_todays_layout():
+    old = PipelineConfig().to_dict()
+    for section in ("tracking", "reid", "decay", "seats"):
+        del old["semantics"][section]
+    old["semantics"].update(FIRST_RELEASE_FLAT, eta=0.2)
+    new = PipelineConfig()
+
+    def record(config_json):
+        return {T.REPLAY_METADATA: {"config": config_json}}
+
+    differences = compare_metadata(record(json.dumps(old)), record(new.to_json()))
+    assert differences == [("config.semantics.decay.eta", 0.2, 0.1),
+                           ("config.semantics.seats.min_height_fraction", None, 0.3)]  # new in the written config

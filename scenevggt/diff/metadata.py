@@ -6,6 +6,8 @@ import json
 from typing import Any
 
 from data_schemas import topics as T
+from scenevggt.config import upgrade_legacy_keys
+from scenevggt.errors import ConfigError
 
 
 def _flatten(value: Any, prefix: str, out: dict[str, Any]) -> None:
@@ -17,13 +19,19 @@ def _flatten(value: Any, prefix: str, out: dict[str, Any]) -> None:
 
 
 def replay_settings(metadata: dict[str, dict[str, str]]) -> dict[str, Any]:
-    """The replay record, with its JSON config expanded to `config.section.key` entries."""
+    """The replay record, with its JSON config expanded to `config.section.key` entries (a config written by
+    the first release, with flat keys, in today's layout: only real differences are reported)."""
     record = dict(metadata.get(T.REPLAY_METADATA, {}))
     flat: dict[str, Any] = {}
     config = record.pop("config", None)
     if config:
         try:
-            _flatten(json.loads(config), "config", flat)
+            values = json.loads(config)
+            try:
+                values = upgrade_legacy_keys(values, warn=False)
+            except ConfigError:
+                pass  # old and new keys together: report the config as written
+            _flatten(values, "config", flat)
         except ValueError:
             flat["config"] = config
     record.pop("input_recording", None)
