@@ -13,6 +13,7 @@ import importlib
 import signal
 import sys
 import threading
+import warnings
 
 from scenevggt import __version__
 from scenevggt.errors import ScenevggtError
@@ -55,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     apply_fast_io_settings()
     previous = None
+    show_warning = warnings.showwarning
+    warnings.showwarning = _one_line_config_warnings(args.command, show_warning)
     if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
         previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
@@ -77,8 +80,22 @@ def main(argv: list[str] | None = None) -> int:
         print(f"scenevggt {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
         return 2
     finally:
+        warnings.showwarning = show_warning
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _one_line_config_warnings(command: str, show_warning):
+    """A moved config key is the user's to fix: one line naming the key, like an error, not a source line."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        from scenevggt.config import ConfigDeprecationWarning
+
+        if issubclass(category, ConfigDeprecationWarning):
+            print(f"scenevggt {command}: warning: {message}", file=file or sys.stderr)
+        else:
+            show_warning(message, category, filename, lineno, file, line)
+    return show
 
 
 # What the machine, not the program, gets wrong while writing or reading: reported as one line, not a traceback.

@@ -185,3 +185,14 @@ def test_diff_reads_a_first_release_config_in_todays_layout():
     differences = compare_metadata(record(json.dumps(old)), record(new.to_json()))
     assert differences == [("config.semantics.decay.eta", 0.2, 0.1),
                            ("config.semantics.seats.min_height_fraction", None, 0.3)]  # new in the written config
+
+
+def test_the_cli_prints_a_moved_key_as_one_warning_line(tmp_path, capsys):
+    from scenevggt.cli import main
+
+    rc = main(["replay", str(tmp_path / "missing.mcap"), "-o", str(tmp_path / "out.mcap"), "--set", "semantics.eta=0.2"])
+    err = capsys.readouterr().err.splitlines()
+    assert rc == 2
+    assert err[0] == ("scenevggt replay: warning: --set: config key semantics.eta is deprecated and goes in the next "
+                      "release; use semantics.decay.eta ([semantics.decay] eta)")
+    assert err[1].startswith("scenevggt replay: error: ") and "missing.mcap" in err[1]
