@@ -78,8 +78,14 @@ class PipelineConfig:
     def from_dict(values: dict[str, Any], where: str = "config") -> "PipelineConfig":
         """From `to_dict()` output, or a config written by the first release (flat keys, with a warning)."""
         config = PipelineConfig()
-        update_from_dict(config, upgrade_legacy_keys(values, where), where)
-        validate(config)
+        values = upgrade_legacy_keys(values, where)
+        try:
+            update_from_dict(config, values, "config")
+            validate(config)
+        except ConfigError as exc:
+            if where == "config":
+                raise
+            raise ConfigError(f"{where}: {exc}") from None
         return config
 
 

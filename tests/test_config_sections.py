@@ -170,6 +170,9 @@ def test_written_config_leaves_derived_fields_out():
     assert "min_moved_distance_m" not in semantics["decay"] and "min_missable_pixels" not in semantics["decay"]
     assert "quantile" not in semantics["seats"]
     assert semantics["decay"]["pose_sigma_m"] == 0.02 and semantics["reid"]["chamfer_threshold_m"] == 0.3
+    semantics["decay"]["min_moved_distance_m"] = 0.5
+    with pytest.raises(ConfigError, match=r"^out\.mcap: semantics\.decay\.min_moved_distance_m is not a setting"):
+        PipelineConfig.from_dict({"semantics": semantics}, where="out.mcap")
 
 
 def test_diff_reads_a_first_release_config_in_todays_layout():

@@ -126,7 +126,7 @@ class SemanticsConfig:
                             "seat_max_age_s": "max_age_s"}),
     }
 
-    def rules(self, section: str):
+    def rules(self, section: str) -> TrackingParams | ReidParams | DecayRules | SeatRule:
         """The section's rule with its DERIVED fields set from the settings they follow (by name)."""
         derived = {}
         for path, source in self.DERIVED.items():
