@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import open3d as o3d
 
+from data_schemas import camera
 from data_schemas.records import CameraIntrinsics
 
 from .scene import World
@@ -118,13 +119,6 @@ def _room_hits(origin: np.ndarray, dirs: np.ndarray, lo: np.ndarray, hi: np.ndar
     return t.astype(np.float32), 2 * axis + high
 
 
-def pixel_rays(intr: CameraIntrinsics) -> np.ndarray:
-    """Camera-frame ray directions (H*W, 3) float32 with z = 1."""
-    u, v = np.meshgrid(np.arange(intr.width, dtype=np.float64), np.arange(intr.height, dtype=np.float64))
-    d = np.stack([(u - intr.cx) / intr.fx, (v - intr.cy) / intr.fy, np.ones_like(u)], axis=-1)
-    return d.reshape(-1, 3).astype(np.float32)
-
-
 class Renderer:
     """Keeps one Open3D scene per arrangement and the ray grid per image size."""
 
@@ -140,7 +134,7 @@ class Renderer:
 
     def _cast(self, key, placements, T_world_camera: np.ndarray, intr: CameraIntrinsics):
         if intr not in self._rays:
-            d = pixel_rays(intr)
+            d = camera.pixel_rays(intr).astype(np.float32)
             self._rays[intr] = (np.ascontiguousarray(d[:, 0]), np.ascontiguousarray(d[:, 1]),
                                 np.empty((len(d), 6), dtype=np.float32), np.empty((3, len(d)), dtype=np.float32))
         x, y, rays, world_dirs = self._rays[intr]

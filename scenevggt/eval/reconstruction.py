@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from data_schemas import camera
 from data_schemas import topics as T
 from data_schemas.frames import FrameSource
 from data_schemas.messages import decode_point_cloud
@@ -54,13 +55,8 @@ def gt_cloud_from_recording(path: str | os.PathLike, *, stride: int = 2, gt_voxe
         if frame.depth is None or frame.gt_T_world_camera is None:
             continue
         intr = frame.depth_intrinsics or frame.intrinsics
-        d = frame.depth[::stride, ::stride]
-        v, u = np.mgrid[0:frame.depth.shape[0]:stride, 0:frame.depth.shape[1]:stride]
-        ok = np.isfinite(d) & (d > 0) & (d <= max_depth_m)
-        z = d[ok].astype(np.float64)
-        cam = np.stack([(u[ok] - intr.cx) / intr.fx * z, (v[ok] - intr.cy) / intr.fy * z, z], axis=1)
-        T_ = frame.gt_T_world_camera
-        pieces.append(cam @ T_[:3, :3].T + T_[:3, 3])
+        u, v, z = camera.depth_pixels(frame.depth, stride=stride, max_depth=max_depth_m)
+        pieces.append(camera.unproject(u, v, z, intr, frame.gt_T_world_camera))
         total += len(z)
         if total > 2_000_000:  # keep memory bounded: merge and thin
             pieces = [np.asarray(_cloud(np.concatenate(pieces)).voxel_down_sample(gt_voxel_m).points)]

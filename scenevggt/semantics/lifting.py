@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from data_schemas import camera
 from data_schemas.records import CameraIntrinsics
 
 
@@ -51,8 +52,7 @@ def lift_mask(mask: np.ndarray, depth: np.ndarray, depth_conf: np.ndarray | None
     y0, y1, x0, x1 = bbox if bbox is not None else (0, mask.shape[0], 0, mask.shape[1])
     m = mask[y0:y1, x0:x1]
     d = depth[y0:y1, x0:x1]
-    with np.errstate(invalid="ignore"):
-        valid = m & np.isfinite(d) & (d > 0)
+    valid = m & camera.valid_depth(d)
     if depth_conf is not None:
         valid &= depth_conf[y0:y1, x0:x1] >= min_conf
     if edge_jump_rel > 0 and valid.any():
@@ -71,9 +71,5 @@ def lift_mask(mask: np.ndarray, depth: np.ndarray, depth_conf: np.ndarray | None
     if len(u) > max_points > 0:
         pick = np.linspace(0, len(u) - 1, max_points).astype(np.int64)
         u, v = u[pick], v[pick]
-    z = depth[v, u].astype(np.float64)
-    x = (u - intrinsics.cx) / intrinsics.fx * z
-    y = (v - intrinsics.cy) / intrinsics.fy * z
-    cam = np.stack([x, y, z], axis=1)
-    world = cam @ T_world_camera[:3, :3].T + T_world_camera[:3, 3]
+    world = camera.unproject(u, v, depth[v, u], intrinsics, T_world_camera)
     return world.astype(np.float32)
