@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from data_schemas import camera
 from data_schemas.records import ObjectState, SeatAnswer
 from scenevggt.eval.free_seat_rates import FreeSeatRates
 
@@ -162,17 +163,12 @@ class SyntheticScore(FreeSeatRates):
 
 
 def _in_view(p: np.ndarray, gt: GroundTruthFrame, margin_m: float = 0.15) -> bool:
-    Tcw = np.linalg.inv(gt.T_world_camera)
-    c = Tcw[:3, :3] @ np.asarray(p, np.float64) + Tcw[:3, 3]
-    if c[2] <= 0.1:
-        return False
-    K = gt.intrinsics
-    u, v = int(round(K.fx * c[0] / c[2] + K.cx)), int(round(K.fy * c[1] / c[2] + K.cy))
-    h, w = gt.depth.shape[:2]
-    if not (0 <= u < w and 0 <= v < h):
-        return False
-    d = gt.depth[v, u]
-    return bool(not np.isfinite(d) or d >= c[2] - margin_m)
+    """At least 10 cm in front of the GT camera, in its image and not behind the GT surface by more than
+    `margin_m`; a pixel without GT depth has nothing in front of the point."""
+    seen = camera.project(np.asarray(p, np.float64)[None], gt.intrinsics, gt.T_world_camera, gt.depth,
+                          camera.DepthTest.NOT_BEHIND, camera.DepthTolerance(margin_m), camera.InvalidDepth.VISIBLE,
+                          min_depth=0.1)
+    return bool(seen.visible[0])
 
 
 def _old_place(event) -> np.ndarray | None:

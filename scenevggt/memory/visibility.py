@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from data_schemas import camera
 from data_schemas.records import CameraIntrinsics
 
 
@@ -46,19 +47,11 @@ def object_visibility(points: np.ndarray, T_world_camera: np.ndarray, intrinsics
     if len(pts) == 0:
         empty = np.zeros(0, dtype=np.int64)
         return Visibility(0, 0, 0, empty, empty, int(depth.shape[0] * depth.shape[1]))
-    T_camera_world = np.linalg.inv(T_world_camera)
-    cam = pts @ T_camera_world[:3, :3].T + T_camera_world[:3, 3]
-    z = cam[:, 2]
-    front = z > 1e-6
-    zs = np.where(front, z, 1.0)
-    u = intrinsics.fx * cam[:, 0] / zs + intrinsics.cx
-    v = intrinsics.fy * cam[:, 1] / zs + intrinsics.cy
+    # NaN observed depth: cannot confirm, not visible
+    p = camera.project(pts, intrinsics, T_world_camera, depth, camera.DepthTest.NOT_BEHIND,
+                       camera.DepthTolerance(delta, delta_per_m), camera.InvalidDepth.HIDDEN)
     h, w = depth.shape[:2]
-    ui, vi = np.round(u).astype(np.int64), np.round(v).astype(np.int64)
-    inside = front & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
-    ui, vi, z = ui[inside], vi[inside], z[inside]
-    z_obs = depth[vi, ui].astype(np.float64)
-    with np.errstate(invalid="ignore"):
-        vis = z <= z_obs + delta + delta_per_m * z  # NaN observed depth: cannot confirm, not visible
+    z = p.z[p.inside]
     median_z = float(np.median(z)) if len(z) else float("nan")
-    return Visibility(len(pts), int(inside.sum()), int(vis.sum()), ui[vis], vi[vis], int(h * w), median_z)
+    return Visibility(len(pts), int(p.inside.sum()), int(p.visible.sum()), p.ui[p.visible], p.vi[p.visible],
+                      int(h * w), median_z)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from data_schemas import camera
 from data_schemas.records import Frame
 from scenevggt.block_types import BlockGeometry, TrackResult
 
@@ -19,7 +20,7 @@ def depth_at_colour(frame: Frame) -> np.ndarray:
     """The frame's depth resampled to the colour resolution (nearest; NaN and 0 stay invalid)."""
     h, w = frame.rgb.shape[:2]
     d = frame.depth.astype(np.float32)
-    d = np.where(np.isfinite(d) & (d > 0), d, np.nan).astype(np.float32)
+    d = np.where(camera.valid_depth(d), d, np.nan).astype(np.float32)
     if d.shape != (h, w):
         d = cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST)
     return d
@@ -36,24 +37,15 @@ def reprojection_tracker(depth: np.ndarray, poses: np.ndarray, intrinsics, occlu
         z = depth[0][y, x].astype(np.float64)
         ok0 = np.isfinite(z)
         z = np.where(ok0, z, 1.0)
-        cam = np.stack([(q[:, 0] - K0.cx) / K0.fx * z, (q[:, 1] - K0.cy) / K0.fy * z, z], axis=1)
-        world = cam @ poses[0][:3, :3].T + poses[0][:3, 3]
+        world = camera.unproject(q[:, 0], q[:, 1], z, K0, poses[0])
         points = np.zeros((S, len(q), 2), np.float32)
         conf = np.zeros((S, len(q)), np.float32)
         for s in range(S):
-            K = intrinsics[s]
-            Tcw = np.linalg.inv(poses[s])
-            c = world @ Tcw[:3, :3].T + Tcw[:3, 3]
-            zc = np.where(c[:, 2] > 1e-6, c[:, 2], 1e-6)
-            u, v = K.fx * c[:, 0] / zc + K.cx, K.fy * c[:, 1] / zc + K.cy
-            points[s] = np.stack([u, v], axis=1)
-            ui, vi = np.round(u).astype(int), np.round(v).astype(int)
-            inside = ok0 & (c[:, 2] > 1e-6) & (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-            zo = np.full(len(q), np.nan)
-            zo[inside] = depth[s][vi[inside], ui[inside]]
-            with np.errstate(invalid="ignore"):
-                seen = inside & (np.abs(zo - c[:, 2]) <= occlusion_tol_m)
-            conf[s] = seen.astype(np.float32)
+            # the point must be the surface seen there (two-sided): a nearer occluder or a hole loses it
+            p = camera.project(world, intrinsics[s], poses[s], depth[s], camera.DepthTest.ON_SURFACE,
+                               camera.DepthTolerance(occlusion_tol_m), camera.InvalidDepth.HIDDEN)
+            points[s] = np.stack([p.u, p.v], axis=1)
+            conf[s] = (ok0 & p.visible).astype(np.float32)
         return TrackResult(points, conf.copy(), conf)
 
     return track
