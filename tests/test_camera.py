@@ -138,3 +138,19 @@ def test_pixel_rays_have_unit_depth_and_pass_through_their_pixels():
     p = project(rays * 3.0, K)
     np.testing.assert_allclose(p.u.reshape(60, 80), np.tile(np.arange(80), (60, 1)), atol=1e-9)
     np.testing.assert_allclose(p.v.reshape(60, 80), np.tile(np.arange(60)[:, None], (1, 80)), atol=1e-9)
+
+
+def test_flow_tracks_prediction_is_the_camera_round_trip():
+    """The LK seed: frame-0 pixels at their depth, seen from a camera moved 0.2 m right (u shifts by fx 0.2 / z)."""
+    from scenevggt.geometry.flow_tracks import predict_tracks
+
+    depth0 = np.full((60, 80), 2.0, np.float32)
+    depth0[10, 10] = np.nan
+    T1 = np.eye(4)
+    T1[0, 3] = 0.2
+    query = np.array([[40.0, 30.0], [12.5, 50.0], [10.0, 10.0]])
+    pred, pred_z = predict_tracks(query, depth0, [K.K, K.K], np.stack([np.eye(4), T1]))
+    np.testing.assert_allclose(pred[0, :2], query[:2], atol=1e-9)
+    np.testing.assert_allclose(pred[1, :2], query[:2] - [[10.0, 0.0]], atol=1e-9)  # 100 * 0.2 / 2
+    np.testing.assert_allclose(pred_z[:, :2], 2.0)
+    assert np.isnan(pred[:, 2]).all() and np.isnan(pred_z[:, 2]).all()  # no depth at the query: no prediction

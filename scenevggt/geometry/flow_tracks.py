@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from data_schemas import camera
+from data_schemas.records import CameraIntrinsics
 from scenevggt.block_types import TrackResult
 
 FB_MAX_PX = 1.0
+OCCLUSION_TOLERANCE = camera.DepthTolerance(base_m=0.05, per_m=0.1)  # observed < 0.9 z - 0.05: occluded
 
 
 def predict_tracks(query: np.ndarray, depth0: np.ndarray, K: list[np.ndarray], T_list_camera: np.ndarray):
@@ -21,17 +24,17 @@ def predict_tracks(query: np.ndarray, depth0: np.ndarray, K: list[np.ndarray], T
     u = np.clip(np.round(query[:, 0]).astype(int), 0, w - 1)
     v = np.clip(np.round(query[:, 1]).astype(int), 0, h - 1)
     z = depth0[v, u].astype(np.float64)
-    rays = np.linalg.inv(K[0]) @ np.stack([query[:, 0], query[:, 1], np.ones(N)])
-    p0 = (rays * z).T  # [N,3] in camera 0
+    p0 = camera.unproject(query[:, 0], query[:, 1], z, CameraIntrinsics.from_K(K[0], w, h))  # [N,3] in camera 0
     pred = np.full((S, N, 2), np.nan)
     pred_z = np.full((S, N), np.nan)
     for s in range(S):
         T_s0 = np.linalg.inv(T_list_camera[s]) @ T_list_camera[0]
-        p = p0 @ T_s0[:3, :3].T + T_s0[:3, 3]
-        uvw = p @ K[s].T
+        # no near plane: the prediction is the plain perspective division, whatever side of the camera
         with np.errstate(invalid="ignore", divide="ignore"):
-            pred[s] = uvw[:, :2] / uvw[:, 2:3]
-        pred_z[s] = p[:, 2]
+            p = camera.project(camera.transform_points(T_s0, p0), CameraIntrinsics.from_K(K[s], w, h),
+                               min_depth=-np.inf)
+        pred[s] = np.stack([p.u, p.v], axis=1)
+        pred_z[s] = p.z
     return pred, pred_z
 
 
@@ -66,11 +69,12 @@ def track_points(query_points: np.ndarray, greys: list[np.ndarray], depths: np.n
         fb = np.linalg.norm(back.reshape(-1, 2) - q, axis=1)
         inside = (fwd[:, 0] >= 0) & (fwd[:, 0] <= w - 1) & (fwd[:, 1] >= 0) & (fwd[:, 1] <= h - 1)
         ok = (st1.ravel() == 1) & (st2.ravel() == 1) & (fb < FB_MAX_PX) & inside & inside0
-        # Occlusion: something observed clearly in front of where the point should be.
+        # Occlusion: something observed clearly (5 cm + 10% of the depth) in front of where the point should be.
         ui = np.clip(np.round(fwd[:, 0]).astype(int), 0, w - 1)
         vi = np.clip(np.round(fwd[:, 1]).astype(int), 0, h - 1)
         observed = depths[s][vi, ui]
-        occluded = np.isfinite(pred_z[s]) & np.isfinite(observed) & (observed < 0.9 * pred_z[s] - 0.05)
+        occluded = np.isfinite(pred_z[s]) & ~camera.depth_test_passes(
+            pred_z[s], observed, camera.DepthTest.NOT_BEHIND, OCCLUSION_TOLERANCE, camera.InvalidDepth.VISIBLE)
         ok &= ~occluded
         points[s] = np.where(ok[:, None], fwd, np.where(np.isfinite(pred[s]), pred[s], previous))
         visibility[s] = ok
