@@ -1,6 +1,13 @@
-"""Rotation helpers the contract needs to encode poses (quaternions are x, y, z, w)."""
+"""Rotations, written once: matrices and quaternions (x, y, z, w), their angles, and their average.
+
+The contract needs the conversions to encode poses; alignment, smoothing, the tracker and the evaluation
+need the angle and the chordal mean. Everything lives here, on the ground floor, so converters and the
+pipeline use the same code.
+"""
 
 from __future__ import annotations
+
+from typing import Literal
 
 import numpy as np
 
@@ -48,3 +55,40 @@ def pose_matrix(translation: np.ndarray, quat_xyzw: np.ndarray) -> np.ndarray:
     T[:3, :3] = quat_to_matrix(quat_xyzw)
     T[:3, 3] = translation
     return T
+
+
+def chordal_mean(rotations: np.ndarray, weights: np.ndarray | None = None) -> np.ndarray:
+    """Weighted chordal L2 mean of rotations [N,3,3]: argmin_R sum w_i ||R - R_i||_F^2 (projection onto SO(3))."""
+    rotations = np.asarray(rotations, dtype=np.float64)
+    w = np.ones(len(rotations)) if weights is None else np.asarray(weights, dtype=np.float64)
+    return orthonormalize(np.einsum("i,ijk->jk", w, rotations))
+
+
+def rotation_angle(R: np.ndarray) -> float:
+    """Angle in radians of one rotation matrix (arccos of the clipped trace)."""
+    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+
+
+def rotation_angles_deg(R: np.ndarray, method: Literal["arccos", "atan2"] = "arccos") -> np.ndarray:
+    """Angles in degrees of a stack of rotation matrices [..., 3, 3].
+
+    "arccos": arccos of the clipped trace, evo's formula (the trajectory metrics match evo with it).
+    "atan2": atan2(|skew part|, (trace - 1) / 2), exactly 0 for an exactly symmetric product such as two
+    identical poses; arccos turns the last bit of rounding in a trace of 3 into ~1e-6 degrees and is
+    inaccurate near 0 and 180 degrees.
+    """
+    R = np.asarray(R, dtype=np.float64)
+    cos = (np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0
+    if method == "arccos":
+        return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    if method == "atan2":
+        sin_axis = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+                            axis=-1) / 2.0
+        return np.degrees(np.arctan2(np.linalg.norm(sin_axis, axis=-1), cos))
+    raise ValueError(f"rotation angle method {method!r}: expected 'arccos' or 'atan2'")
+
+
+def relative_rotation_angles_deg(R_a: np.ndarray, R_b: np.ndarray,
+                                 method: Literal["arccos", "atan2"] = "arccos") -> np.ndarray:
+    """Angles in degrees of R_a[i]^T R_b[i] for stacks [N,3,3]: how far each pair of rotations is apart."""
+    return rotation_angles_deg(np.einsum("nji,njk->nik", R_a, R_b), method)

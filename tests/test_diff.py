@@ -134,7 +134,8 @@ def test_object_and_seat_presence_changes_are_listed_once_when_they_start():
 def test_identical_rotated_poses_give_exactly_zero_and_known_angles_are_exact():
     import cv2
 
-    from scenevggt.diff.poses import compare_poses, rotation_angle_deg
+    from data_schemas.transforms import rotation_angles_deg
+    from scenevggt.diff.poses import compare_poses
     from scenevggt.diff.run_data import Poses
 
     rng = np.random.default_rng(0)
@@ -147,4 +148,4 @@ def test_identical_rotated_poses_give_exactly_zero_and_known_angles_are_exact():
     assert (d.max_rot_deg, d.rms_rot_deg, d.max_trans_m) == (0.0, 0.0, 0.0)  # arccos gave ~1e-6 deg here
     for angle in (1e-7, 0.5, 30.0, 179.9):
         R = cv2.Rodrigues(np.array([0.3, -0.8, 0.52]) / np.linalg.norm([0.3, -0.8, 0.52]) * np.radians(angle))[0]
-        assert rotation_angle_deg(R) == pytest.approx(angle, rel=1e-9)
+        assert rotation_angles_deg(R, method="atan2") == pytest.approx(angle, rel=1e-9)

@@ -7,7 +7,7 @@ import pytest
 
 from scenevggt.geometry.ccma import ccma, kernel, ma_half_widths
 from scenevggt.geometry.pose_smoothing import smooth_poses
-from scenevggt.geometry.rotations import rotation_angle
+from data_schemas.transforms import rotation_angle
 
 
 def circle(n: int, step: float, radius: float = 1.0, start: float = 0.0) -> np.ndarray:

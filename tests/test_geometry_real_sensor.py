@@ -10,7 +10,7 @@ from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.depth_timing import depth_at_colour_time
 from scenevggt.geometry.motion_model import Velocity
 from scenevggt.geometry.rgbd_backend import RGBDBackend
-from scenevggt.geometry.rotations import rotation_angle
+from data_schemas.transforms import rotation_angle
 from scenevggt.geometry.toy_scene import ToyRoom, look_at
 
 FPS = 30

@@ -9,7 +9,7 @@ import pytest
 from data_schemas.records import CameraIntrinsics, Frame
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.rgbd_backend import RGBDBackend
-from scenevggt.geometry.rotations import rotation_angle
+from data_schemas.transforms import rotation_angle
 from scenevggt.geometry.sensor_depth import depth_on_colour_grid
 from scenevggt.geometry.toy_scene import toy_frames
 

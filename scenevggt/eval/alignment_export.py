@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from data_schemas.transforms import rotation_angle
+
 from .alignment import AlignmentError, align_positions
 
 
@@ -31,6 +33,5 @@ def groundtruth_fit(pairs: list[tuple[int, np.ndarray, np.ndarray]]
     for t, T_est, T_gt in pairs:
         aligned = T_gtworld_world @ T_est
         trans = float(np.linalg.norm(aligned[:3, 3] - T_gt[:3, 3]))
-        cos = (np.trace(T_gt[:3, :3].T @ aligned[:3, :3]) - 1.0) / 2.0
-        errors.append((int(t), trans, float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))))
+        errors.append((int(t), trans, float(np.degrees(rotation_angle(T_gt[:3, :3].T @ aligned[:3, :3])))))
     return np.linalg.inv(T_gtworld_world), errors

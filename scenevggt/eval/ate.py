@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from data_schemas.transforms import relative_rotation_angles_deg, rotation_angles_deg
+
 from .alignment import Alignment, align_positions
 from .association import associate_trajectories
 from .statistics import error_statistics
@@ -48,15 +50,9 @@ def compute_ate(reference: Trajectory, estimate: Trajectory, alignment: str = "s
     align = align_positions(est.positions, ref.positions, alignment)
     est_aligned = est.transformed(align.R, align.t, align.scale)
     errors = np.linalg.norm(ref.positions - est_aligned.positions, axis=1)
-    rot = rotation_angles_deg(np.einsum("nji,njk->nik", ref.rotations(), est_aligned.rotations()))
+    rot = relative_rotation_angles_deg(ref.rotations(), est_aligned.rotations())
     return AteResult(error_statistics(errors), errors, len(errors), align, ref, est_aligned, len(estimate), max_diff,
                      error_statistics(rot), rot)
-
-
-def rotation_angles_deg(R: np.ndarray) -> np.ndarray:
-    """Angles in degrees of rotation matrices [N,3,3] (arccos of the clipped trace, as evo)."""
-    cos = np.clip((np.trace(R, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
-    return np.degrees(np.arccos(cos))
 
 
 def _relative(Ti: np.ndarray, Tj: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .rotations import chordal_mean
+from data_schemas.transforms import chordal_mean
 
 
 def reference_delta(E_current_ref: np.ndarray, E_ref: np.ndarray) -> np.ndarray:

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from data_schemas.transforms import chordal_mean
+
 from .ccma import ccma, kernel, ma_half_widths
-from .rotations import chordal_mean
 
 
 def smooth_poses(T_world_camera: np.ndarray, w_ma: int = 5, w_cc: int = 3, mode: str = "fill_boundary",

@@ -18,6 +18,7 @@ from data_schemas.json_messages import decode_change_events, decode_object_state
 from data_schemas.messages import decode_point_cloud, decode_pose
 from data_schemas.reader import McapFile
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
+from data_schemas.transforms import relative_rotation_angles_deg
 from scenevggt.errors import InputError
 
 DEPTH_MATCH_NS = 20_000_000  # a colour frame "has depth" when a depth image lies within 20 ms of it
@@ -62,17 +63,11 @@ class ReportData:
             return {}
 
 
-def _rotation_errors_deg(ref_R: np.ndarray, est_R: np.ndarray) -> np.ndarray:
-    rel = np.einsum("nji,njk->nik", ref_R, est_R)
-    cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-    return np.degrees(np.arccos(cos))
-
-
 def _compare_with_ground_truth(path: Path, gt_path: Path, start_ns: int, options) -> GroundTruthComparison:
     from scenevggt.eval.evaluate import evaluate
 
     metrics, ate, _ = evaluate(path, gt_path, options)
-    rot = _rotation_errors_deg(ate.reference.rotations(), ate.estimate.rotations())
+    rot = relative_rotation_angles_deg(ate.reference.rotations(), ate.estimate.rotations())
     return GroundTruthComparison(ate.estimate.timestamps - start_ns / 1e9, ate.reference.positions,
                                  ate.estimate.positions, np.asarray(ate.errors), rot, metrics,
                                  ate.alignment.matrix())

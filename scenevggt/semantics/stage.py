@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
+from data_schemas.transforms import relative_rotation_angles_deg
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
@@ -364,9 +365,7 @@ class SemanticStage:
         if len(raw) == 0:
             return self._decay
         dt = float(np.max(np.linalg.norm(raw[:, :3, 3] - smooth[:, :3, 3], axis=1)))
-        rel = np.einsum("nji,njk->nik", raw[:, :3, :3], smooth[:, :3, :3])
-        cos = np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1.0, 1.0)
-        dr = float(np.degrees(np.max(np.arccos(cos))))
+        dr = float(np.max(relative_rotation_angles_deg(raw[:, :3, :3], smooth[:, :3, :3])))
         return replace(self._decay, pose_sigma_m=self.config.pose_sigma_m + dt,
                        pose_sigma_deg=self.config.pose_sigma_deg + dr)
 
