@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -154,3 +157,28 @@ def test_flow_tracks_prediction_is_the_camera_round_trip():
     np.testing.assert_allclose(pred[1, :2], query[:2] - [[10.0, 0.0]], atol=1e-9)  # 100 * 0.2 / 2
     np.testing.assert_allclose(pred_z[:, :2], 2.0)
     assert np.isnan(pred[:, 2]).all() and np.isnan(pred_z[:, 2]).all()  # no depth at the query: no prediction
+
+
+# (u - cx) / fx: an unprojection; fx * x / z + cx or x / z * fx + cx: a projection (K.cx, intr.cx, K[0, 2] ...)
+PINHOLE_FORMULA = re.compile(r"-\s*[\w.]*(\.cx|\[0, 2\])\s*\)\s*/|(\.fx|\[0, 0\])\s*\*[^\n]*/[^\n]*\+\s*[\w.]*(\.cx|\[0, 2\])"
+                             r"|/[^\n]*\*\s*[\w.]*(\.fx|\[0, 0\])\s*\+\s*[\w.]*(\.cx|\[0, 2\])")
+# not yet moved: the lead is rewriting depth_timing.py with the tracker; sensor_depth maps colour pixels to
+# depth-camera pixels (K_depth K_colour^-1, float32 for cv2.remap), a resampling and not a projection
+PENDING = {"scenevggt/geometry/depth_timing.py", "scenevggt/geometry/sensor_depth.py"}
+
+
+def test_pinhole_formula_is_written_only_in_the_camera_module():
+    root = Path(__file__).resolve().parents[1]
+    found = [f"{path.relative_to(root)}:{n}" for folder in ("scenevggt", "converters", "recorders", "data_schemas")
+             for path in sorted((root / folder).rglob("*.py"))
+             if path.relative_to(root).as_posix() not in PENDING | {"data_schemas/camera.py"}
+             for n, line in enumerate(path.read_text().splitlines(), 1) if PINHOLE_FORMULA.search(line)]
+    assert found == []
+
+
+@pytest.mark.parametrize("line", ["x = (u - intrinsics.cx) / intrinsics.fx * z",
+                                  "u = K.fx * c[:, 0] / zc + K.cx",
+                                  "uc = np.rint(P[:, 0] / zc * K[0, 0] + K[0, 2])",
+                                  "d = (u - K[0, 2]) / K[0, 0]"])
+def test_the_formula_guard_sees_each_way_of_writing_it(line):
+    assert PINHOLE_FORMULA.search(line)
