@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -9,6 +12,7 @@ from scipy.spatial.transform import Rotation
 from data_schemas.transforms import (chordal_mean, matrix_to_quat, pose_matrix, quat_to_matrix,
                                      relative_rotation_angles_deg, rotation_angle, rotation_angles_deg)
 
+TRANSFORMS = "data_schemas/transforms.py"
 RNG = np.random.default_rng(3)
 ROTATIONS = Rotation.random(200, random_state=4)
 # half turns and the identity: the branches of Shepperd's method and the ends of the angle range
@@ -64,3 +68,12 @@ def test_chordal_mean_of_rotations_about_one_axis_is_their_mean_angle():
     np.testing.assert_allclose(weighted, R[0], atol=1e-12)
     noisy = Rotation.from_rotvec(RNG.normal(scale=0.01, size=(50, 3))) * ROTATIONS[5]
     assert np.degrees(rotation_angle(chordal_mean(noisy.as_matrix()).T @ ROTATIONS[5].as_matrix())) < 0.3
+
+
+def test_rotation_angles_are_computed_only_in_the_rotations_module():
+    root = Path(__file__).resolve().parents[1]
+    found = [f"{path.relative_to(root)}:{n}" for folder in ("scenevggt", "converters", "recorders", "data_schemas")
+             for path in sorted((root / folder).rglob("*.py")) if path.relative_to(root).as_posix() != TRANSFORMS
+             for n, line in enumerate(path.read_text().splitlines(), 1)
+             if re.search(r"np\.(arccos|arctan2)\(", line)]
+    assert found == []
