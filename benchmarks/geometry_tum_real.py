@@ -119,7 +119,8 @@ def main() -> int:
                        check=True, stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(REPO)})
         gt = load_trajectory(recording, "gt")
         ours = run_ours(recording, work)
-        smoothed = {**ours, "trajectory": ours.pop("smoothed")}
+        smoothed_poses = ours.pop("smoothed")
+        smoothed = {**ours, "trajectory": smoothed_poses}
         rows = {"ours (rgbd)": ours, "ours, CCMA-smoothed": smoothed, "Open3D dense SLAM": run_open3d(recording)}
     report = {"sequence": str(args.sequence), "machine": platform.processor() or platform.machine(),
               "cpus": os.cpu_count(), "rows": {}}

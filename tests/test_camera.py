@@ -164,7 +164,7 @@ PINHOLE_FORMULA = re.compile(r"-\s*[\w.]*(\.cx|\[0, 2\])\s*\)\s*/|(\.fx|\[0, 0\]
                              r"|/[^\n]*\*\s*[\w.]*(\.fx|\[0, 0\])\s*\+\s*[\w.]*(\.cx|\[0, 2\])")
 # not yet moved: the lead is rewriting depth_timing.py with the tracker; sensor_depth maps colour pixels to
 # depth-camera pixels (K_depth K_colour^-1, float32 for cv2.remap), a resampling and not a projection
-PENDING = {"scenevggt/geometry/depth_timing.py", "scenevggt/geometry/sensor_depth.py"}
+PENDING = {"scenevggt/geometry/sensor_depth.py"}
 
 
 def test_pinhole_formula_is_written_only_in_the_camera_module():

@@ -71,13 +71,13 @@ def test_depth_moved_to_the_colour_instant_matches_a_render_there():
     _, at_colour = room.render(turning_pose(0.0))
     _, at_depth = room.render(turning_pose(DEPTH_LAG_S))
     T_colour_depth = np.linalg.inv(turning_pose(0.0)) @ turning_pose(DEPTH_LAG_S)
-    moved = depth_at_colour_time(at_depth, K.K, T_colour_depth)
+    moved = depth_at_colour_time(at_depth, K, T_colour_depth)
     both = np.isfinite(moved) & np.isfinite(at_colour)
     assert both.mean() > 0.9
     before = np.abs(at_depth - at_colour)[both]
     after = np.abs(moved - at_colour)[both]
     assert np.median(after) < 0.003 and np.median(before) > 5 * np.median(after)
-    assert depth_at_colour_time(at_depth, K.K, np.eye(4)) is at_depth  # coinciding stamps: untouched
+    assert depth_at_colour_time(at_depth, K, np.eye(4)) is at_depth  # coinciding stamps: untouched
 
 
 def test_depth_time_compensation_removes_the_lag_bias(lagged_frames):

@@ -8,7 +8,7 @@ import pytest
 from data_schemas.records import CameraIntrinsics
 from scenevggt.geometry.keyframe_graph import GraphSettings, KeyframeGraph
 from scenevggt.geometry.rgbd_odometry import StoredImage, register, wrap
-from scenevggt.geometry.rotations import rotation_angle
+from data_schemas.transforms import rotation_angle
 from scenevggt.geometry.toy_scene import ToyRoom, look_at
 
 K = CameraIntrinsics(160, 120, 136.0, 136.0, 79.5, 59.5)

@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 
 from .rgbd_odometry import OdometryImage, StoredImage, information_matrix
-from .rotations import rotation_angle
+from data_schemas.transforms import rotation_angle
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ from .depth_timing import MIN_OFFSET_S, depth_at_colour_time
 from .keyframe_graph import GraphSettings, KeyframeGraph
 from .motion_model import Velocity
 from .rgbd_odometry import OdometryImage, register, register_colour_only, wrap
-from .rotations import rotation_angle
+from data_schemas.transforms import rotation_angle
 
 
 @dataclass(frozen=True)
@@ -90,7 +90,7 @@ class KeyframeTracker:
                t_depth_ns: int, velocity: Velocity | None = None) -> OdometryImage:
         offset_s = (t_depth_ns - t_colour_ns) * 1e-9
         if self.s.compensate_depth_time and abs(offset_s) >= MIN_OFFSET_S:
-            depth = depth_at_colour_time(depth, K.K, (velocity or self.velocity).motion_over(offset_s))
+            depth = depth_at_colour_time(depth, K, (velocity or self.velocity).motion_over(offset_s))
         return wrap(rgb, reject_depth_edges(depth, self.s.edge_jump), K)
 
     def _lagged(self, t_colour_ns: int, t_depth_ns: int | None) -> bool:
