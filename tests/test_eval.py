@@ -128,7 +128,7 @@ def test_tum_round_trip_and_errors(tmp_path, fixtures_dir):
         write_tum(out, traj)
     bad = tmp_path / "bad.txt"
     bad.write_text("# header\n1.0 2 3\n")
-    with pytest.raises(InputError, match=r"bad.txt:2: expected 8 values"):
+    with pytest.raises(InputError, match=r"bad.txt:2: expected 'timestamp tx ty tz qx qy qz qw', got"):
         read_tum(bad)
 
 

@@ -2,7 +2,7 @@
 
 Layout (as the TUM .tgz releases): rgb/<stamp>.png (8-bit RGB), depth/<stamp>.png (16-bit, metres x 5000,
 0 = no data), rgb.txt / depth.txt / groundtruth.txt with TUM's three header lines (stamps in seconds,
-6 decimals: our stamps are whole microseconds, so they are exact), and `intrinsics.txt` (ours, not
+6 decimals: our stamps are whole microseconds, so they are exact; poses through the TUM writer), and `intrinsics.txt` (ours, not
 TUM's): colour and depth "width height fx fy cx cy". At 4:3 sizes the intrinsics equal the ROS
 defaults (525, 525, 319.5, 239.5 at 640x480) rescaled, which the TUM converter uses when a sequence
 name does not say fr1/fr2/fr3. The folder is built beside the target and renamed into place at the end.
@@ -22,6 +22,7 @@ from data_schemas.errors import OutputError
 from data_schemas.transforms import matrix_to_quat
 
 from ..common import ConversionReport, progress_bar
+from ..tum.lists import POSE_HEADER, write_poses
 from .config import SCENE_VERSION, SynthConfig
 from .generate import iter_synthetic_frames
 from .write_mcap import PNG_PARAMS
@@ -65,7 +66,7 @@ def generate_synthetic_tum(path: str | os.PathLike, config: SynthConfig = SynthC
         (work / "depth").mkdir()
         rgb_lines = ["# color images", f"# file: '{BAG_NAME}'", "# timestamp filename"]
         depth_lines = ["# depth maps", f"# file: '{BAG_NAME}'", "# timestamp filename"]
-        gt_lines = ["# ground truth trajectory", f"# file: '{BAG_NAME}'", "# timestamp tx ty tz qx qy qz qw"]
+        gt_stamps, gt_positions, gt_quats = [], [], []
         intr = dintr = None
         frames = pairs = 0
         for frame in iter_synthetic_frames(config, threads=threads):
@@ -84,12 +85,14 @@ def generate_synthetic_tum(path: str | os.PathLike, config: SynthConfig = SynthC
                     raise OutputError(f"{target}: cannot write depth/{dstamp}.png (disk full or not writable)")
                 depth_lines.append(f"{dstamp} depth/{dstamp}.png")
                 pairs += 1
-            T = frame.T_world_camera
-            q = matrix_to_quat(T[:3, :3])
-            gt_lines.append(f"{stamp} " + " ".join(f"{v:.7f}" for v in (*T[:3, 3], *q)))
+            gt_stamps.append(stamp)
+            gt_positions.append(frame.T_world_camera[:3, 3])
+            gt_quats.append(matrix_to_quat(frame.T_world_camera[:3, :3]))
             intr, dintr = frame.intrinsics, frame.depth_intrinsics
-        for name, lines in (("rgb.txt", rgb_lines), ("depth.txt", depth_lines), ("groundtruth.txt", gt_lines)):
+        for name, lines in (("rgb.txt", rgb_lines), ("depth.txt", depth_lines)):
             (work / name).write_text("\n".join(lines) + "\n")
+        write_poses(work / "groundtruth.txt", gt_stamps, gt_positions, gt_quats,
+                    header=("ground truth trajectory", f"file: '{BAG_NAME}'", POSE_HEADER))
         (work / "intrinsics.txt").write_text(
             "# scenevggt synthetic scene: pinhole intrinsics, no distortion\n"
             "# camera width height fx fy cx cy\n"

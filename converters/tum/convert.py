@@ -28,7 +28,7 @@ from ..common import CONVERTER_VERSION, ConversionReport
 from ..recording import ColorSource, DepthSource, PoseSample, RecordingPlan, write_recording
 from .depth_scale import TUM_DEPTH_SCALE, depth_scale_warning, median_raw_depth
 from .intrinsics import choose_intrinsics
-from .lists import ListEntry, numbers, read_list, sequence_from_header
+from .lists import ListEntry, numbers, read_list, read_poses, sequence_from_header
 
 DEPTH_FACTOR = TUM_DEPTH_SCALE  # TUM depth PNG value per metre
 DEFAULT_MAX_DT_S = 0.02
@@ -76,14 +76,6 @@ def _image(src: Path, entry: ListEntry, list_name: str) -> tuple[Path, str]:
     return path, label
 
 
-def _pose(entry: ListEntry, shown: str) -> PoseSample:
-    tx, ty, tz, qx, qy, qz, qw = numbers(entry, shown)
-    q = np.array([qx, qy, qz, qw])
-    if np.linalg.norm(q) < 1e-6:
-        raise InputError(f"{shown}:{entry.line}: quaternion has zero length")
-    return PoseSample(entry.stamp_ns, pose_matrix(np.array([tx, ty, tz]), q))
-
-
 def plan_tum(src: Path, options: TumOptions) -> TumSequence:
     src = Path(src)
     if not src.is_dir():
@@ -99,7 +91,7 @@ def plan_tum(src: Path, options: TumOptions) -> TumSequence:
     if not rgb.entries:
         raise InputError(f"{src / 'rgb.txt'}: lists no colour images (empty sequence)")
     gt_path, imu_path = src / "groundtruth.txt", src / "accelerometer.txt"
-    gt = read_list(gt_path, ("tx", "ty", "tz", "qx", "qy", "qz", "qw")) if gt_path.exists() else None
+    gt = read_poses(gt_path) if gt_path.exists() else None
     imu = read_list(imu_path, ("ax", "ay", "az")) if imu_path.exists() else None
     notes: list[str] = []
 
@@ -132,7 +124,7 @@ def plan_tum(src: Path, options: TumOptions) -> TumSequence:
         raise InputError(f"{src}: no colour frame has a depth partner within {options.max_dt_s} s, and "
                          f"--drop-unpaired drops the rest (empty sequence)")
 
-    poses = [_pose(e, str(gt_path)) for e in gt.entries] if gt else []
+    poses = [PoseSample(ns, pose_matrix(v[:3], v[3:])) for ns, v in zip(gt.stamps_ns, gt.values)] if gt else []
     samples = [ImuSample(e.stamp_ns, tuple(numbers(e, str(imu_path)))) for e in imu.entries] if imu else []
     if gt is None:
         notes.append("no groundtruth.txt: the recording has no ground truth")

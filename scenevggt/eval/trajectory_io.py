@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import math
 import os
 from pathlib import Path
 
 import numpy as np
 
+from converters.tum.lists import read_poses, write_poses
 from data_schemas import topics as T
-from data_schemas.atomic import AtomicOutput
 from data_schemas.messages import decode_pose
 from data_schemas.reader import McapFile
 from scenevggt.errors import InputError
@@ -20,48 +19,17 @@ POSE_CHANNELS = {"raw": T.POSE_RAW, "smoothed": T.POSE_SMOOTHED, "gt": T.GT_POSE
 
 
 def read_tum(path: str | os.PathLike) -> Trajectory:
-    """Comment lines start with '#'; values separated by spaces or commas (as TUM / evo accept)."""
+    """A TUM trajectory file (the converter's reader, `converters.tum.lists`); stamps need not increase, as
+    evo reads them."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read TUM trajectory ({exc})") from None
-    rows = []
-    for number, line in enumerate(text.splitlines(), 1):
-        line = line.strip()
-        if not line or line.startswith("#"):
-            continue
-        parts = line.replace(",", " ").split()
-        if len(parts) != 8:
-            raise InputError(f"{path}:{number}: expected 8 values 't tx ty tz qx qy qz qw', got {len(parts)}")
-        try:
-            values = [float(v) for v in parts]
-        except ValueError:
-            raise InputError(f"{path}:{number}: not a number in {line!r}") from None
-        if not all(math.isfinite(v) for v in values):
-            raise InputError(f"{path}:{number}: NaN or infinite value in {line!r}")
-        if math.hypot(*values[4:8]) < 1e-9:
-            raise InputError(f"{path}:{number}: quaternion qx qy qz qw is zero, not a rotation")
-        rows.append(values)
-    if not rows:
+    poses = read_poses(path, increasing=False)
+    if not len(poses.values):
         raise InputError(f"{path}: no poses in TUM trajectory file")
-    a = np.array(rows, dtype=np.float64)
-    return Trajectory(a[:, 0], a[:, 1:4], a[:, 4:8], name=path.name)
+    return Trajectory(poses.seconds, poses.values[:, :3], poses.values[:, 3:], name=path.name)
 
 
 def write_tum(path: str | os.PathLike, trajectory: Trajectory, *, force: bool = False) -> None:
-    out = AtomicOutput(path, force=force)
-    try:
-        with open(out.tmp_path, "w") as f:
-            f.write("# timestamp tx ty tz qx qy qz qw\n")
-            for t, p, q in zip(trajectory.timestamps, trajectory.positions, trajectory.quats_xyzw):
-                f.write(f"{t:.9f} {p[0]:.9f} {p[1]:.9f} {p[2]:.9f} {q[0]:.9f} {q[1]:.9f} {q[2]:.9f} {q[3]:.9f}\n")
-        out.commit()
-    except BaseException:
-        out.discard()
-        raise
+    write_poses(Path(path), trajectory.timestamps, trajectory.positions, trajectory.quats_xyzw, force=force)
 
 
 def read_mcap_trajectory(path: str | os.PathLike, topic: str) -> Trajectory:
