@@ -39,6 +39,7 @@ _EVENT = {
         "timestamp_ns": {"type": "integer"}, "object_id": {"type": "integer"}, "class_name": {"type": "string"},
         "kind": {"type": "string", "enum": ["appeared", "left_view", "reappeared", "removed", "moved"]},
         "position": dict(_VEC3, description="left out when unknown"), "detail": {"type": "string"},
+        "from_position": dict(_VEC3, description="moved: where the object was before; left out otherwise"),
     },
     "required": ["timestamp_ns", "object_id", "class_name", "kind"],
 }
@@ -159,7 +160,28 @@ def change_events_message(timestamp_ns: int, events: list[ChangeEvent]) -> dict:
 
 def decode_change_events(msg: dict) -> list[ChangeEvent]:
     return [ChangeEvent(int(e["timestamp_ns"]), int(e["object_id"]), e["class_name"], e["kind"],
-                        _vec(e.get("position")), e.get("detail", "")) for e in msg.get("events", [])]
+                        _vec(e.get("position")), e.get("detail", ""), _from_position(e))
+            for e in msg.get("events", [])]
+
+
+def _from_position(event: dict) -> tuple[float, float, float] | None:
+    """The typed field; files written before it existed carry a move's old place as 'from=x,y,z' in the detail."""
+    if event.get("from_position") is not None:
+        return _vec(event["from_position"])
+    if event.get("kind") != "moved":
+        return None
+    for part in (event.get("detail") or "").split(";"):
+        if part.startswith("from="):
+            try:
+                values = tuple(float(v) for v in part[5:].split(","))
+            except ValueError:
+                raise ContractError(f"moved event of object {event.get('object_id')}: detail {part!r} is not "
+                                    f"'from=x,y,z'") from None
+            if len(values) == 3:
+                return values
+            raise ContractError(f"moved event of object {event.get('object_id')}: detail {part!r} is not "
+                                f"'from=x,y,z'")
+    return None
 
 
 def seat_answers_message(timestamp_ns: int, seats: list[SeatAnswer]) -> dict:

@@ -96,6 +96,7 @@ class ChangeEvent:
     kind: str  # one of EVENT_KINDS
     position: tuple[float, float, float] | None = None
     detail: str = ""
+    from_position: tuple[float, float, float] | None = None  # "moved": where the object was (position: where it is)
 
 
 SEAT_STATUSES = ("free", "occupied", "unknown")

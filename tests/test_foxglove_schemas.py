@@ -17,6 +17,7 @@ from data_schemas.json_messages import (JSON_SCHEMAS, decode_change_events, deco
                                         object_states_message, seat_answers_message, change_events_message)
 from data_schemas.messages import decode_frame_transforms, decode_point_cloud, decode_pose
 from data_schemas.reader import McapFile
+from data_schemas.errors import ContractError
 from data_schemas.records import ChangeEvent, ImuSample, ObjectState, SeatAnswer
 from data_schemas.schema_subset import foxglove_schema_problems
 from data_schemas.transforms import quat_to_matrix
@@ -251,3 +252,20 @@ def test_replay_writes_the_viewer_channels(tmp_path):
     per_block = np.concatenate([decode_point_cloud(m.message)[0] for m in msgs[T.MAP_POINTS]])
     assert acc.log_time_ns == last
     np.testing.assert_array_equal(decode_point_cloud(acc.message)[0], per_block)
+
+
+def test_a_moves_old_place_is_a_typed_field_and_old_files_are_still_read():
+    moved = ChangeEvent(5, 9, "backpack", "moved", (2.0, 0.0, 3.0), "from_chair=3;to_chair=4", (1.0, 0.0, 3.5))
+    message = change_events_message(9, [moved])
+    jsonschema.Draft7Validator(JSON_SCHEMAS["scenevggt.ChangeEvents"]).validate(json.loads(encode_json(message)))
+    assert decode_change_events(decode_json(encode_json(message))) == [moved]
+    # written before the field existed: the old place only inside the detail string
+    old = {"timestamp_ns": 9, "events": [
+        {"timestamp_ns": 5, "object_id": 9, "class_name": "backpack", "kind": "moved", "position": [2.0, 0.0, 3.0],
+         "detail": "from_chair=3;to_chair=4;from=1.000,0.000,3.500;to=2.000,0.000,3.000"},
+        {"timestamp_ns": 6, "object_id": 4, "class_name": "chair", "kind": "removed", "detail": "from=1,2,3"}]}
+    back = decode_change_events(old)
+    assert back[0].from_position == (1.0, 0.0, 3.5) and back[1].from_position is None
+    old["events"][0]["detail"] = "from=1,2"
+    with pytest.raises(ContractError, match="object 9: detail 'from=1,2' is not 'from=x,y,z'"):
+        decode_change_events(old)

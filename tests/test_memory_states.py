@@ -116,6 +116,7 @@ def test_moved_pairs_a_removed_object_with_a_same_class_newcomer():
     new = mem.create("backpack", cube((1.5, 0, 3.0)), np.array([[1.5, 0, 3.0]], np.float32), 40, 40, 1)
     events = pair_moved(mem, DecayRules(), 60)
     assert [(e.kind, e.object_id) for e in events] == [("moved", old.object_id)]
+    assert events[0].from_position == pytest.approx(tuple(old.position)) and events[0].position[0] == 1.5
     assert old.moved_to == new.object_id and other_class.moved_from is None
     assert pair_moved(mem, DecayRules(), 70) == []  # reported once
 

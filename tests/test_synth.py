@@ -146,6 +146,7 @@ def test_ground_truth_seats_objects_and_events(small_frames):
     assert all(e.timestamp_ns == small_frames[i].timestamp_ns for i, e in events)
     moved = events[1][1]
     assert "from_chair=3" in moved.detail and "to_chair=4" in moved.detail
+    assert moved.from_position[0] == pytest.approx(S.CHAIR_POSITIONS[3][0] + 0.0, abs=0.2)
     assert moved.position[0] == pytest.approx(S.CHAIR_POSITIONS[4][0] + 0.0, abs=0.2)
     first = {o.object_id: o for o in small_frames[0].objects}
     assert all(first[c].state == "RECENT" for c in S.CHAIR_POSITIONS)

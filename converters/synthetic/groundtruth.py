@@ -14,7 +14,7 @@ Definitions (what eval scores against; also in the package docstring):
   distance_m is from the camera centre to position; bearing_deg is atan2(x_cam, z_cam) of position in
   the camera frame (positive = to the user's right).
 - events: at the change frame's time; 'removed' for the person who left (position = where they sat),
-  'moved' for the backpack (position = new place; detail names both chairs and both positions). Ids are
+  'moved' for the backpack (position = new place; detail names both chairs, from_position the old place). Ids are
   stable per physical object: the moved backpack keeps its id. An evaluator that does not re-identify
   may score the move as 'removed' at the old place plus 'appeared' at the new one.
 - seats: every chair every frame; 'occupied' when a person or a bag rests on it (occupant_ids), else
@@ -112,9 +112,7 @@ class GroundTruthTracker:
             obj = self.world.objects[S.BACKPACK]
             old = np.add(*obj.bounds(S.CHAIR_POSITIONS[BACKPACK_FROM_CHAIR])) / 2
             new = np.add(*obj.bounds(S.CHAIR_POSITIONS[BACKPACK_TO_CHAIR])) / 2
-            fmt = ",".join
             events.append(ChangeEvent(
                 timestamp_ns, S.BACKPACK, "backpack", "moved", _xyz(new),
-                f"from_chair={BACKPACK_FROM_CHAIR};to_chair={BACKPACK_TO_CHAIR};"
-                f"from={fmt(f'{v:.3f}' for v in old)};to={fmt(f'{v:.3f}' for v in new)}"))
+                f"from_chair={BACKPACK_FROM_CHAIR};to_chair={BACKPACK_TO_CHAIR}", from_position=_xyz(old)))
         return events

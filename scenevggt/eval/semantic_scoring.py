@@ -176,11 +176,9 @@ def _in_view(p: np.ndarray, gt: GroundTruthFrame, margin_m: float = 0.15) -> boo
 
 
 def _old_place(event) -> np.ndarray | None:
-    """Where the object was before the change: 'from=x,y,z' in a move's detail, else the event position."""
-    for part in (event.detail or "").split(";"):
-        if part.startswith("from="):
-            return np.array([float(v) for v in part[5:].split(",")])
-    return None if event.position is None else np.asarray(event.position, np.float64)
+    """Where the object was before the change: a move's from_position, else the event position."""
+    place = event.from_position if event.from_position is not None else event.position
+    return None if place is None else np.asarray(place, np.float64)
 
 
 class SyntheticScorer:

@@ -187,5 +187,6 @@ def pair_moved(memory: ObjectMemory, rules: DecayRules, now_ns: int) -> list[Cha
             old.moved_to, best.moved_from = best.object_id, old.object_id
             events.append(ChangeEvent(now_ns, old.object_id, old.class_name, "moved",
                                       tuple(float(x) for x in best.position),
-                                      f"now object {best.object_id}, {best_d:.2f} m from where it was"))
+                                      f"now object {best.object_id}, {best_d:.2f} m from where it was",
+                                      from_position=tuple(float(x) for x in old.position)))
     return events

@@ -71,12 +71,9 @@ def _moves(data: ReportData, matrix: np.ndarray | None) -> list[tuple[np.ndarray
     """(old place, new place, label) of each `moved` event, aligned like the trajectory."""
     out = []
     for e in data.events:
-        if e.kind != "moved" or e.position is None:
+        if e.kind != "moved" or e.position is None or e.from_position is None:
             continue
-        old = next((p[5:] for p in (e.detail or "").split(";") if p.startswith("from=")), None)
-        if old is None:
-            continue
-        a, b = _apply(matrix, np.array([[float(v) for v in old.split(",")], list(e.position)]))
+        a, b = _apply(matrix, np.array([list(e.from_position), list(e.position)]))
         out.append((a, b, f"{e.class_name} {e.object_id} moved"))
     return out
 
