@@ -184,15 +184,16 @@ def test_eval_accepts_tum_text(replayed, tmp_path, fixtures_dir):
 
 def test_object_metrics_count_misses_hallucinations_and_switches():
     from data_schemas.records import ChangeEvent, ObjectState
-    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+    from data_schemas.timeline import ObjectTimeline
+    from scenevggt.eval.objects import evaluate_objects
 
     def o(oid, cls, pos, state="RECENT"):
         return ObjectState(oid, cls, state, 0.9, pos, pos, pos, 0, 0)
 
-    gt = ObjectTimelines(objects=[(10, [o(1, "chair", (0, 0, 0)), o(2, "person", (3, 0, 0))]),
+    gt = ObjectTimeline(objects=[(10, [o(1, "chair", (0, 0, 0)), o(2, "person", (3, 0, 0))]),
                                   (20, [o(1, "chair", (0, 0, 0)), o(2, "person", (3, 0, 0))])],
                          events=[ChangeEvent(10, 1, "chair", "appeared"), ChangeEvent(20, 2, "person", "removed")])
-    est = ObjectTimelines(objects=[(10, [o(7, "chair", (0.1, 0, 0)), o(9, "person", (9, 0, 0))]),
+    est = ObjectTimeline(objects=[(10, [o(7, "chair", (0.1, 0, 0)), o(9, "person", (9, 0, 0))]),
                                    (20, [o(8, "chair", (0.0, 0.2, 0)), o(9, "person", (9, 0, 0))])],
                           events=[ChangeEvent(11, 7, "chair", "appeared"), ChangeEvent(20, 9, "person", "moved")])
     m = evaluate_objects(gt, est, match_radius_m=0.5, event_window_s=1.0)
@@ -204,7 +205,8 @@ def test_object_metrics_count_misses_hallucinations_and_switches():
 
 def test_free_seat_precision_counts_phantoms_and_recall_counts_misses():
     from data_schemas.records import ObjectState, SeatAnswer
-    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+    from data_schemas.timeline import ObjectTimeline
+    from scenevggt.eval.objects import evaluate_objects
 
     def chair(oid, pos, state="RECENT"):
         return ObjectState(oid, "chair", state, 0.9, pos, pos, pos, 0, 0)
@@ -213,12 +215,12 @@ def test_free_seat_precision_counts_phantoms_and_recall_counts_misses():
         return SeatAnswer(sid, "chair", status, pos)
 
     # chairs 1 (free) and 2 (occupied) in view; chair 3 (free) remembered, out of view; no chair at x = 9
-    gt = ObjectTimelines(objects=[(10, [chair(1, (0, 0, 0)), chair(2, (2, 0, 0)), chair(3, (4, 0, 0), "RETAINED")])],
+    gt = ObjectTimeline(objects=[(10, [chair(1, (0, 0, 0)), chair(2, (2, 0, 0)), chair(3, (4, 0, 0), "RETAINED")])],
                          seats=[(10, [seat(1, "free", (0, 0, 0)), seat(2, "occupied", (2, 0, 0)),
                                       seat(3, "free", (4, 0, 0))])])
 
     def run(*est_seats):
-        m = evaluate_objects(gt, ObjectTimelines(seats=[(20, list(est_seats))]), match_radius_m=0.5)
+        m = evaluate_objects(gt, ObjectTimeline(seats=[(20, list(est_seats))]), match_radius_m=0.5)
         return m.seat_accuracy, m.seat_free_precision, m.seat_free_recall
 
     truth = [seat(10, "free", (0.1, 0, 0)), seat(20, "occupied", (2, 0.1, 0)), seat(30, "free", (4, 0, 0))]
@@ -232,17 +234,18 @@ def test_free_seat_precision_counts_phantoms_and_recall_counts_misses():
 
 def test_changes_are_detected_only_after_they_happen_within_the_window():
     from data_schemas.records import ChangeEvent, ObjectState
-    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+    from data_schemas.timeline import ObjectTimeline
+    from scenevggt.eval.objects import evaluate_objects
 
     def o(oid, cls, pos):
         return ObjectState(oid, cls, "RECENT", 0.9, pos, pos, pos, 0, 0)
 
     s = 1_000_000_000
-    gt = ObjectTimelines(objects=[(0, [o(7, "person", (1, 0, 0)), o(9, "backpack", (2, 0, 0))])],
+    gt = ObjectTimeline(objects=[(0, [o(7, "person", (1, 0, 0)), o(9, "backpack", (2, 0, 0))])],
                          events=[ChangeEvent(10 * s, 7, "person", "removed"), ChangeEvent(11 * s, 9, "backpack", "moved")])
 
     def run(events, window=5.0):
-        est = ObjectTimelines(objects=[(0, [o(70, "person", (1, 0, 0)), o(90, "backpack", (2.1, 0, 0))])],
+        est = ObjectTimeline(objects=[(0, [o(70, "person", (1, 0, 0)), o(90, "backpack", (2.1, 0, 0))])],
                               events=events)
         m = evaluate_objects(gt, est, event_window_s=window)
         return m.events_detected, m.events_missed, m.events_false

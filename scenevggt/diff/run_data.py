@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 
 from data_schemas import topics as T
-from data_schemas.json_messages import decode_change_events, decode_object_states, decode_seat_answers
 from data_schemas.messages import decode_instance_image, decode_point_cloud, decode_pose
 from data_schemas.reader import McapFile
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
+from data_schemas.timeline import OUTPUT_TOPICS, ObjectTimeline
 
 POSE_TOPICS = (T.POSE_RAW, T.POSE_SMOOTHED)
 # channels compared through their meaning (poses, objects, ...), or derived from another compared one
@@ -63,19 +63,16 @@ def load_run(path: str | os.PathLike, *, with_points: bool = False) -> RunData:
         else:
             ignored.append(ch.topic)
     pose_lists: dict[str, tuple[list, list]] = {t: ([], []) for t in POSE_TOPICS if t in schemas}
-    objects, events, seats, counts, points, instances = [], [], [], [], [], {}
+    timeline = ObjectTimeline()
+    counts, points, instances = [], [], {}
     raw: dict[str, list[tuple[int, str]]] = {}
     for msg in file.messages(sorted(schemas)):
         t = msg.log_time_ns
         if msg.topic in pose_lists:
             pose_lists[msg.topic][0].append(t)
             pose_lists[msg.topic][1].append(decode_pose(msg.message))
-        elif msg.topic == T.OBJECT_STATES:
-            objects.append((t, decode_object_states(msg.message)))
-        elif msg.topic == T.CHANGE_EVENTS:
-            events.extend(decode_change_events(msg.message))
-        elif msg.topic == T.SEATS:
-            seats.append((t, decode_seat_answers(msg.message)))
+        elif timeline.take(msg, OUTPUT_TOPICS):
+            pass
         elif msg.topic == T.MAP_POINTS:
             xyz, _ = decode_point_cloud(msg.message)
             counts.append((t, len(xyz)))
@@ -88,7 +85,8 @@ def load_run(path: str | os.PathLike, *, with_points: bool = False) -> RunData:
     poses = {topic: Poses(np.array(ts, dtype=np.int64), np.array(ms, dtype=np.float64).reshape(-1, 4, 4))
              for topic, (ts, ms) in pose_lists.items()}
     cloud = np.concatenate(points) if with_points and points else (np.zeros((0, 3), np.float32) if with_points else None)
-    return RunData(file.path, schemas, ignored, poses, objects, events, seats, counts, cloud, instances, raw,
+    return RunData(file.path, schemas, ignored, poses, timeline.objects, timeline.events, timeline.seats, counts,
+                   cloud, instances, raw,
                    file.metadata())
 
 

@@ -9,10 +9,11 @@ from typing import Any
 
 from data_schemas import topics as T
 from data_schemas.reader import McapFile
+from data_schemas.timeline import GROUND_TRUTH_TOPICS, OUTPUT_TOPICS, read_timeline
 
 from .ate import AteResult, compute_ate, compute_rpe
 from .conditioning import alignment_conditioning, anchor_on_first_pose
-from .objects import evaluate_objects, read_timelines
+from .objects import evaluate_objects
 from .trajectory_io import load_trajectory
 
 
@@ -76,10 +77,10 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
         report["alignment_warning"] = conditioning.warning()
     timeline = None
     if _is_mcap(est_path) and T.OBJECT_STATES in McapFile(est_path).topics():
-        est_objects = read_timelines(est_path, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS)
+        est_objects = read_timeline(est_path, OUTPUT_TOPICS)
         timeline = est_objects.objects
         if _is_mcap(gt_path) and T.GT_OBJECTS in McapFile(gt_path).topics():
-            gt_objects = read_timelines(gt_path, T.GT_OBJECTS, T.GT_EVENTS, T.GT_SEATS)
+            gt_objects = read_timeline(gt_path, GROUND_TRUTH_TOPICS)
             m = evaluate_objects(gt_objects, est_objects, ate.alignment, options.match_radius_m,
                                  options.event_window_s)
             report["objects"] = {**asdict(m), "seat_accuracy": m.seat_accuracy,

@@ -3,7 +3,8 @@
 Matching rule (documented, deterministic): at every GT object message time, the estimate's latest
 object list at or before that time is taken; estimated positions are first moved into the GT world
 by the trajectory alignment. Candidate pairs must have the same class and be within `match_radius_m`
-(3D distance of the positions); pairs are taken greedily by increasing distance, one-to-one.
+(3D distance of the positions); pairs are taken greedily by increasing distance, one-to-one
+(`object_matching.link_by_radius`).
 Only GT objects that are not REMOVED take part, and only estimated objects that are not REMOVED.
 - found / missed: GT objects matched at least once / never; hallucinated: estimated objects never
   matched to any GT object.
@@ -32,24 +33,15 @@ Only GT objects that are not REMOVED take part, and only estimated objects that 
 
 from __future__ import annotations
 
-from collections import Counter, defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from data_schemas import topics as T
-from data_schemas.json_messages import decode_change_events, decode_object_states, decode_seat_answers
-from data_schemas.reader import McapFile
+from data_schemas.timeline import ObjectTimeline
 
 from .alignment import Alignment
 from .free_seat_rates import FreeSeatRates
-
-
-@dataclass
-class ObjectTimelines:
-    objects: list[tuple[int, list]] = field(default_factory=list)
-    events: list = field(default_factory=list)
-    seats: list[tuple[int, list]] = field(default_factory=list)
+from .object_matching import IdLinks, link_by_radius
 
 
 @dataclass
@@ -78,25 +70,6 @@ class ObjectMetrics(FreeSeatRates):
 
 
 
-def read_timelines(path, objects_topic: str, events_topic: str, seats_topic: str) -> ObjectTimelines:
-    file = McapFile(path)
-    out = ObjectTimelines()
-    have = file.topics()
-    topics = [t for t in (objects_topic, events_topic, seats_topic) if t in have]
-    for msg in file.messages(topics):
-        if msg.topic == objects_topic:
-            out.objects.append((msg.log_time_ns, decode_object_states(msg.message)))
-        elif msg.topic == events_topic:
-            out.events.extend(decode_change_events(msg.message))
-        else:
-            out.seats.append((msg.log_time_ns, decode_seat_answers(msg.message)))
-    return out
-
-
-def has_ground_truth_objects(path) -> bool:
-    return T.GT_OBJECTS in McapFile(path).topics()
-
-
 def _latest(timeline: list[tuple[int, list]], t: int) -> list:
     best = []
     for ts, items in timeline:
@@ -105,24 +78,6 @@ def _latest(timeline: list[tuple[int, list]], t: int) -> list:
         else:
             break
     return best
-
-
-def _greedy_match(gt_items, est_items, est_positions, radius: float) -> list[tuple[int, int]]:
-    pairs = []
-    for i, g in enumerate(gt_items):
-        for j, e in enumerate(est_items):
-            if g.class_name != e.class_name:
-                continue
-            d = float(np.linalg.norm(np.subtract(g.position, est_positions[j])))
-            if d <= radius:
-                pairs.append((d, i, j))
-    used_g, used_e, out = set(), set(), []
-    for _d, i, j in sorted(pairs):
-        if i not in used_g and j not in used_e:
-            used_g.add(i)
-            used_e.add(j)
-            out.append((i, j))
-    return out
 
 
 CHANGE_KINDS = ("removed", "moved")
@@ -163,7 +118,7 @@ class SeatCounts:
     free_found: int = 0
 
 
-def _score_seats(gt: ObjectTimelines, est_seats, alignment: Alignment, radius: float) -> SeatCounts:
+def _score_seats(gt: ObjectTimeline, est_seats, alignment: Alignment, radius: float) -> SeatCounts:
     c = SeatCounts()
     gt_objects = sorted(gt.objects, key=lambda x: x[0])
     gt_seats = sorted(gt.seats, key=lambda x: x[0])
@@ -175,7 +130,7 @@ def _score_seats(gt: ObjectTimelines, est_seats, alignment: Alignment, radius: f
         g_items = [s for s in seats_now
                    if s.status in ("free", "occupied") and (not gt_objects or s.seat_id in in_view)]
         positions = alignment.apply(np.array([s.position for s in e_items]).reshape(-1, 3)) if e_items else []
-        pairs = dict(_greedy_match(g_items, e_items, positions, radius))
+        pairs = dict(link_by_radius(g_items, e_items, positions, radius))
         for i, g in enumerate(g_items):
             c.answers += 1
             ours = e_items[pairs[i]].status if i in pairs else None
@@ -184,7 +139,7 @@ def _score_seats(gt: ObjectTimelines, est_seats, alignment: Alignment, radius: f
                 c.free_gt += 1
                 c.free_found += ours == "free"
         existing = [s for s in seats_now if s.seat_id not in gone]
-        by_est = {j: i for i, j in _greedy_match(existing, e_items, positions, radius)}
+        by_est = {j: i for i, j in link_by_radius(existing, e_items, positions, radius)}
         for j, e in enumerate(e_items):
             if e.status == "free":
                 c.free_called += 1
@@ -192,34 +147,28 @@ def _score_seats(gt: ObjectTimelines, est_seats, alignment: Alignment, radius: f
     return c
 
 
-def evaluate_objects(gt: ObjectTimelines, est: ObjectTimelines, alignment: Alignment | None = None,
+def evaluate_objects(gt: ObjectTimeline, est: ObjectTimeline, alignment: Alignment | None = None,
                      match_radius_m: float = 0.5, event_window_s: float = 5.0) -> ObjectMetrics:
     alignment = alignment or Alignment.identity()
     est_objects = sorted(est.objects, key=lambda x: x[0])
     est_seats = sorted(est.seats, key=lambda x: x[0])
     gt_ids: set[int] = set()
     est_ids: set[int] = set()
-    matched_gt: set[int] = set()
-    matched_est: set[int] = set()
-    history: dict[int, list[int]] = defaultdict(list)
-    votes: dict[int, Counter] = defaultdict(Counter)
+    links = IdLinks()
     for t, gt_list in sorted(gt.objects, key=lambda x: x[0]):
         g_items = [o for o in gt_list if o.state != "REMOVED"]
         e_items = [o for o in _latest(est_objects, t) if o.state != "REMOVED"]
         gt_ids.update(o.object_id for o in g_items)
         est_ids.update(o.object_id for o in e_items)
         positions = alignment.apply(np.array([o.position for o in e_items]).reshape(-1, 3)) if e_items else []
-        for i, j in _greedy_match(g_items, e_items, positions, match_radius_m):
-            gid, eid = g_items[i].object_id, e_items[j].object_id
-            matched_gt.add(gid)
-            matched_est.add(eid)
-            history[gid].append(eid)
-            votes[eid][gid] += 1
+        links.add({e_items[j].object_id: g_items[i].object_id
+                   for i, j in link_by_radius(g_items, e_items, positions, match_radius_m)})
+    matched_gt, matched_est = set(links.outputs_of), set(links.gts_of)
     for _, est_list in est_objects:  # estimated objects seen outside GT times count too
         est_ids.update(o.object_id for o in est_list if o.state != "REMOVED")
     changed = {e.object_id for e in gt.events if e.kind in CHANGE_KINDS}
-    switches = sum(sum(1 for a, b in zip(h, h[1:]) if a != b) for gid, h in history.items() if gid not in changed)
-    est_to_gt = {eid: c.most_common(1)[0][0] for eid, c in votes.items()}
+    switches = sum(links.id_changes(gid) for gid in links.outputs_of if gid not in changed)
+    est_to_gt = links.majority()
     detected, gt_changes, false_events = _score_events(gt.events, est.events, est_to_gt, event_window_s)
     seats = _score_seats(gt, est_seats, alignment, match_radius_m)
     return ObjectMetrics(len(gt_ids), len(matched_gt), len(gt_ids - matched_gt), len(est_ids - matched_est),

@@ -1,59 +1,22 @@
 """Scoring the semantic outputs against a recording's ground truth (instance images, objects, seats).
 
 Used by the end-to-end tests and `benchmarks/semantics_synthetic.py`. Output ids and GT ids are linked
-through the pixels: in each frame an output id is the GT object that holds most of its pixels (at least
-`min_share` of them). That link, not positions, decides ID switches and which output object "is" a seat.
+through the pixels (`object_matching.link_by_pixels`): in each frame an output id is the GT object that
+holds most of its pixels (at least `min_share` of them). That link, not positions, decides ID switches and which output object "is" a seat.
 """
 
 from __future__ import annotations
 
-from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from data_schemas.records import ObjectState, SeatAnswer
+from data_schemas.timeline import GROUND_TRUTH_TOPICS, read_timeline
 from scenevggt.eval.free_seat_rates import FreeSeatRates
+from scenevggt.eval.object_matching import IdLinks
 
-
-@dataclass
-class IdLinks:
-    """Per frame {output id: GT id}, and over the whole run the output ids each GT object received."""
-
-    per_frame: list[dict[int, int]] = field(default_factory=list)
-    outputs_of: dict[int, set[int]] = field(default_factory=lambda: defaultdict(set))
-    gts_of: dict[int, set[int]] = field(default_factory=lambda: defaultdict(set))
-
-    def add_frame(self, out_ids: np.ndarray | None, gt_ids: np.ndarray, min_pixels: int = 20,
-                  min_share: float = 0.5) -> dict[int, int]:
-        links: dict[int, int] = {}
-        if out_ids is not None:
-            for oid in np.unique(out_ids):
-                if oid == 0:
-                    continue
-                gt = gt_ids[out_ids == oid]
-                counts = Counter(gt[gt > 0].tolist())
-                if not counts:
-                    continue
-                g, n = counts.most_common(1)[0]
-                if n >= min_pixels and n >= min_share * len(gt):
-                    links[int(oid)] = int(g)
-                    self.outputs_of[int(g)].add(int(oid))
-                    self.gts_of[int(oid)].add(int(g))
-        self.per_frame.append(links)
-        return links
-
-    def id_switches(self, gt_ids: list[int]) -> dict[int, set[int]]:
-        """GT objects (of those given) that were seen under more than one output id."""
-        return {g: set(self.outputs_of[g]) for g in gt_ids if len(self.outputs_of.get(g, ())) > 1}
-
-    def merges(self) -> dict[int, set[int]]:
-        """Output ids that covered more than one GT object."""
-        return {o: set(g) for o, g in self.gts_of.items() if len(g) > 1}
-
-    def output_for(self, gt_id: int, frames: range | None = None) -> set[int]:
-        idx = range(len(self.per_frame)) if frames is None else frames
-        return {o for i in idx for o, g in self.per_frame[i].items() if g == gt_id}
+__all__ = ["IdLinks", "SyntheticScorer", "score_pipeline_on_recording", "seat_block_counts"]
 
 
 @dataclass
@@ -249,25 +212,6 @@ class SyntheticScorer:
                               sum(c.free_found for c in counts), false_removals=false)
 
 
-def ground_truth_channels(path) -> tuple[dict[int, list[ObjectState]], dict[int, list[SeatAnswer]], list]:
-    """GT object states and seats per frame time, and the GT change events, from a synthetic recording."""
-    from data_schemas import topics as T
-    from data_schemas.json_messages import decode_change_events, decode_object_states, decode_seat_answers
-    from data_schemas.reader import McapFile
-
-    objects: dict[int, list[ObjectState]] = {}
-    seats: dict[int, list[SeatAnswer]] = {}
-    events: list = []
-    for msg in McapFile(path).messages([T.GT_OBJECTS, T.GT_SEATS, T.GT_EVENTS]):
-        if msg.topic == T.GT_OBJECTS:
-            objects[msg.log_time_ns] = decode_object_states(msg.message)
-        elif msg.topic == T.GT_SEATS:
-            seats[msg.log_time_ns] = decode_seat_answers(msg.message)
-        else:
-            events.extend(decode_change_events(msg.message))
-    return objects, seats, events
-
-
 def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple[SyntheticScore, list[dict]]:
     """Feed a synthetic recording (FrameSource) through a Pipeline and score it; also returns each block's
     diagnostics. Memory stays bounded: GT frames are kept only until their block's result arrives."""
@@ -275,8 +219,9 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
 
     from scenevggt.semantics.oracle import depth_at_colour
 
-    objects, seats, events = ground_truth_channels(path)
-    scorer = SyntheticScorer(events)
+    gt = read_timeline(path, GROUND_TRUTH_TOPICS)
+    objects, seats = gt.objects_by_time(), gt.seats_by_time()
+    scorer = SyntheticScorer(gt.events)
     pending: dict[int, GroundTruthFrame] = {}
     diagnostics: list[dict] = []
 

@@ -14,10 +14,10 @@ from typing import Any
 import numpy as np
 
 from data_schemas import topics as T
-from data_schemas.json_messages import decode_change_events, decode_object_states, decode_seat_answers
 from data_schemas.messages import decode_point_cloud, decode_pose
 from data_schemas.reader import McapFile
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
+from data_schemas.timeline import OUTPUT_TOPICS, ObjectTimeline
 from scenevggt.errors import InputError
 
 DEPTH_MATCH_NS = 20_000_000  # a colour frame "has depth" when a depth image lies within 20 ms of it
@@ -104,7 +104,8 @@ def load_report_data(path: str | os.PathLike, gt_path: str | os.PathLike | None 
     if T.POSE_RAW not in topics:
         raise InputError(f"{path}: no estimated poses (channel {T.POSE_RAW}); is this a replay output?")
     replay = file.metadata().get(T.REPLAY_METADATA, {})
-    times, poses, points, colors, objects, events, seats, diags = [], [], [], [], [], [], [], []
+    times, poses, points, colors, diags = [], [], [], [], []
+    timeline = ObjectTimeline()
     wanted = [T.POSE_RAW, T.MAP_POINTS, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS, T.DIAGNOSTICS]
     for msg in file.messages([t for t in wanted if t in topics]):
         if msg.topic == T.POSE_RAW:
@@ -114,12 +115,8 @@ def load_report_data(path: str | os.PathLike, gt_path: str | os.PathLike | None 
             xyz, rgb = decode_point_cloud(msg.message)
             points.append(np.asarray(xyz, np.float32))
             colors.append(None if rgb is None else np.asarray(rgb, np.uint8))
-        elif msg.topic == T.OBJECT_STATES:
-            objects.append((msg.log_time_ns, decode_object_states(msg.message)))
-        elif msg.topic == T.CHANGE_EVENTS:
-            events.extend(decode_change_events(msg.message))
-        elif msg.topic == T.SEATS:
-            seats.append((msg.log_time_ns, decode_seat_answers(msg.message)))
+        elif timeline.take(msg, OUTPUT_TOPICS):
+            pass
         else:
             diags.append(dict(msg.message))
     start = int(replay.get("first_frame_ns") or (times[0] if times else 0))
@@ -127,7 +124,7 @@ def load_report_data(path: str | os.PathLike, gt_path: str | os.PathLike | None 
     cloud_rgb = np.concatenate(colors) if colors and all(c is not None for c in colors) else None
     data = ReportData(path, None if gt_path is None else Path(gt_path), replay, start,
                       (np.array(times, np.int64) - start) / 1e9, np.array(poses, np.float64).reshape(-1, 3),
-                      cloud, cloud_rgb, objects, events, seats, diags)
+                      cloud, cloud_rgb, timeline.objects, timeline.events, timeline.seats, diags)
     if gt_path is None:
         data.note_no_gt = "no ground truth given (--gt IN.mcap): trajectory error and metrics are left out"
         return data
