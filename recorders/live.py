@@ -12,7 +12,8 @@ A non-live source (a video file read unpaced) never skips: capture waits for the
 The pipeline sees each frame as the session stores it (colour encoded then decoded, depth in its stored
 units, intrinsics from the calibration message), i.e. exactly what a replay of SESSION.mcap reads.
 This module only needs an object with `push(frame)` / `finish()` (the Pipeline protocol) and a callable
-that writes a block result, so it does not depend on the pipeline package.
+that writes a block result, so it does not depend on the pipeline package; both runs go through the
+one pipeline loop, `run_loop.drive`.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 from data_schemas import topics as T
 from data_schemas.errors import ContractError
@@ -35,6 +36,7 @@ from .encoding import ColorCodec, encode_frame, to_frame
 from .frames import CapturedFrame
 from .recorder import (RecordOptions, RecordReport, SessionRecorder, StopSignals, capture_loop,
                        resolve_calibration)
+from .run_loop import drive
 from .source import Source
 from .status import StatusLine
 
@@ -110,23 +112,26 @@ class _PipelineWorker(threading.Thread):
         self.error: BaseException | None = None
 
     def _emit(self, result) -> None:
-        if result is not None:
-            self.write_result(result)
-            self.results += 1
+        self.write_result(result)
+        self.results += 1
+
+    def _pushed(self, _frame) -> None:
+        self.processed += 1
+
+    def _frames(self) -> Iterator:
+        """The slot's frames as the session stores them, until the capture side closes it."""
+        while True:
+            item = self.slot.get()
+            if item is None:
+                return
+            index, captured = item
+            intr = self.calibration().intrinsics
+            yield to_frame(encode_frame(captured, self.codec), index, intr,
+                           intr if captured.depth is not None else None)
 
     def run(self) -> None:
         try:
-            while True:
-                item = self.slot.get()
-                if item is None:
-                    break
-                index, captured = item
-                intr = self.calibration().intrinsics
-                frame = to_frame(encode_frame(captured, self.codec), index, intr,
-                                 intr if captured.depth is not None else None)
-                self._emit(self.pipeline.push(frame))
-                self.processed += 1
-            self._emit(self.pipeline.finish())
+            drive(self.pipeline, self._frames(), self._emit, pushed=self._pushed)
         except BaseException as exc:  # reported by run_live once the recording is safe
             self.error = exc
 
@@ -213,15 +218,4 @@ def replay_with_skips(session: str | os.PathLike, pipeline, write_result: WriteR
     """Feed the session's frames to the pipeline minus the ones the live run skipped; returns frames fed.
     With the same pipeline configuration this reproduces the live run's output."""
     skips = read_skip_list(session) if skipped_ns is None else set(skipped_ns)
-    fed = 0
-    for frame in FrameSource(Path(session)):
-        if frame.timestamp_ns in skips:
-            continue
-        result = pipeline.push(frame)
-        if result is not None:
-            write_result(result)
-        fed += 1
-    result = pipeline.finish()
-    if result is not None:
-        write_result(result)
-    return fed
+    return drive(pipeline, (f for f in FrameSource(Path(session)) if f.timestamp_ns not in skips), write_result)

@@ -13,6 +13,7 @@ import numpy as np
 
 from data_schemas.records import ObjectState, SeatAnswer
 from data_schemas.timeline import GROUND_TRUTH_TOPICS, read_timeline
+from recorders.run_loop import drive
 from scenevggt.eval.free_seat_rates import FreeSeatRates
 from scenevggt.eval.object_matching import IdLinks
 
@@ -226,8 +227,6 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
     diagnostics: list[dict] = []
 
     def consume(result) -> None:
-        if result is None:
-            return
         ts = [f.timestamp_ns for f in result.frames]
         out = BlockOutput(result.block_index, ts, [f.instance_ids for f in result.frames], result.objects,
                           result.seats, result.events)
@@ -240,11 +239,14 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
         from converters.progress import progress_iter
 
         frames = progress_iter(source, len(source), "pipeline")  # draws on a terminal only
-    for frame in frames:
-        pending[frame.timestamp_ns] = GroundTruthFrame(frame.timestamp_ns, frame.instance_ids, frame.gt_T_world_camera,
-                                                       frame.intrinsics, depth_at_colour(frame),
-                                                       objects.get(frame.timestamp_ns, []),
-                                                       seats.get(frame.timestamp_ns, []))
-        consume(pipeline.push(frame))
-    consume(pipeline.finish())
+
+    def kept(frames):
+        """Each frame, its ground truth kept until its block's result arrives."""
+        for frame in frames:
+            pending[frame.timestamp_ns] = GroundTruthFrame(
+                frame.timestamp_ns, frame.instance_ids, frame.gt_T_world_camera, frame.intrinsics,
+                depth_at_colour(frame), objects.get(frame.timestamp_ns, []), seats.get(frame.timestamp_ns, []))
+            yield frame
+
+    drive(pipeline, kept(frames), consume)
     return scorer.score(), diagnostics

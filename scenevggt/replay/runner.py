@@ -1,6 +1,6 @@
 """Replay one recording through a pipeline into an output MCAP, deterministically.
 
-Lockstep: each frame is fed after the previous one returned, so the output depends only on the input,
+Lockstep (the one pipeline loop, `recorders.run_loop.drive`): each frame is fed after the previous one returned, so the output depends only on the input,
 the config and the weights — never on speed. Output log times are data times (per-frame messages: the
 frame's capture time; per-block: the block's last frame time). Only the diagnostics channel carries
 wall-clock numbers.
@@ -31,6 +31,8 @@ from data_schemas.frames import FrameSource
 from data_schemas.outputs import ObjectSceneEncoder, ViewerChannels, write_block_result
 from data_schemas.reader import McapFile
 from data_schemas.writer import McapWriter
+from recorders.pacing import Pacer
+from recorders.run_loop import drive
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import InputError, OutputError
 from scenevggt.eval.alignment_export import groundtruth_fit
@@ -40,7 +42,6 @@ from .config_args import built_in_factory
 from .determinism import apply_determinism
 from .input_copy import InputCopier
 from .options import ReplayOptions
-from recorders.pacing import Pacer
 from .provenance import code_version, file_sha256, git_commit, pipeline_name, weights_digest
 
 METADATA_FORMAT = "1"
@@ -214,8 +215,6 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
 
     def emit(result) -> None:
         nonlocal blocks, messages, block_started, block_lateness
-        if result is None:
-            return
         now = time.perf_counter()
         extra = {"replay.block_wall_s": now - block_started, "replay.frames_done": frames,
                  "replay.fps": frames / (now - started) if now > started else 0.0,
@@ -230,26 +229,33 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
 
     bar = _progress(len(source), options.progress)
     stop = _StopRequest()
+
+    def paced():
+        """The source's frames, each when due, its input copied and its ground truth kept; a stop request
+        ends the run between frames (before `finish`)."""
+        for frame in source:
+            if stop.requested:
+                raise KeyboardInterrupt
+            late = pacer.wait(frame.timestamp_ns)
+            if pacer.active:
+                lateness.append(late)
+                block_lateness.append(late)
+            if copier:
+                copier.take(frame)
+            viewer.add_ground_truth(frame.timestamp_ns, frame.gt_T_world_camera)
+            yield frame
+        if stop.requested:
+            raise KeyboardInterrupt
+
+    def pushed(_frame) -> None:
+        nonlocal frames
+        frames += 1
+        bar.update(1)
+
     try:
         try:
             with stop:
-                for frame in source:
-                    if stop.requested:
-                        raise KeyboardInterrupt
-                    late = pacer.wait(frame.timestamp_ns)
-                    if pacer.active:
-                        lateness.append(late)
-                        block_lateness.append(late)
-                    if copier:
-                        copier.take(frame)
-                    viewer.add_ground_truth(frame.timestamp_ns, frame.gt_T_world_camera)
-                    result = pipeline.push(frame)
-                    frames += 1
-                    emit(result)
-                    bar.update(1)
-                if stop.requested:
-                    raise KeyboardInterrupt
-                emit(pipeline.finish())
+                drive(pipeline, paced(), emit, pushed=pushed)
             complete = True
         except KeyboardInterrupt:
             complete = False
