@@ -33,6 +33,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from converters.image_files import load_color, load_depth_png  # noqa: E402
 from converters.parallel import default_workers, ordered_map  # noqa: E402
+from converters.progress import set_progress  # noqa: E402
 from converters.tum.convert import TumOptions, convert_tum, depth_to_metres  # noqa: E402
 
 T0 = 1_305_031_102.0  # a fr1-like epoch
@@ -163,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--json", type=Path, default=None, metavar="PATH", help="also write the results as JSON")
     parser.add_argument("--tmp", type=Path, default=None, help="folder for the temp data (default: system temp)")
     args = parser.parse_args(argv)
-    os.environ["SCENEVGGT_NO_PROGRESS"] = "1"  # the bars would only add noise to the timings
+    set_progress(False)  # the bars would only add noise to the timings
 
     with tempfile.TemporaryDirectory(prefix="convert_speed_", dir=args.tmp) as tmp:
         tmp = Path(tmp)

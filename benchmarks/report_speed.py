@@ -29,6 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
+from converters.progress import set_progress  # noqa: E402
+
 
 def _cpu_children() -> float:
     u = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -58,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--browser", action="store_true", help="also time drawing the page in headless Chromium")
     p.add_argument("--json", type=Path, help="also write the results here")
     args = p.parse_args(argv)
-    os.environ["SCENEVGGT_NO_PROGRESS"] = "1"
+    set_progress(False)
     rows = []
     with tempfile.TemporaryDirectory(prefix="report_speed_") as tmp:
         d = Path(tmp)

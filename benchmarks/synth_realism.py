@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import os
 import sys
 import tempfile
 import time
@@ -24,6 +23,7 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from converters.progress import set_progress  # noqa: E402
 from converters.synthetic import colour_camera, kinect_depth, path, sensor_timing  # noqa: E402
 
 # row name -> (SynthConfig overrides, {module: {constant: value}})
@@ -92,7 +92,7 @@ def main() -> int:
     unknown = [n for n in names if n not in ROWS]
     if unknown:
         ap.error(f"unknown rows {unknown}; known: {', '.join(ROWS)}")
-    os.environ.setdefault("SCENEVGGT_NO_PROGRESS", "1")  # one line per row instead of per-frame bars
+    set_progress(False)  # one line per row instead of per-frame bars
     rows = []
     print(f"{args.frames} frames {args.width}x{args.height}, seed {args.seed}, rgbd backend, recorded masks")
     print(f"{'row':>20} {'ATE se3 m':>10} {'ATE sim3 m':>10} {'scale':>7} {'objects':>8} {'ID sw':>6} "

@@ -1,20 +1,34 @@
 """Progress bars only where someone watches: on a terminal. In a log (stderr not a TTY) a bar's carriage
 returns pile up (24 KB in one demo log), so there is none; every long command prints its own one-line
-summary at the end instead (frames, seconds, frames/s). SCENEVGGT_NO_PROGRESS=1 turns bars off everywhere.
+summary at the end instead (frames, seconds, frames/s). `set_progress(False)`, applied by a command that
+was asked for no bars (`demo --no-progress`), turns them off everywhere in the process, e.g. the
+converters' bars that take no flag of their own; nothing is switched at import or through the environment.
 """
 
 from __future__ import annotations
 
-import os
 import sys
 from typing import Iterable, TypeVar
 
 T = TypeVar("T")
 
+_switch = {"enabled": True}  # the process-wide setting; changed only by set_progress
+
+
+def set_progress(enabled: bool) -> bool:
+    """Switch every bar of this process on or off; returns the previous setting (to restore it)."""
+    previous = _switch["enabled"]
+    _switch["enabled"] = bool(enabled)
+    return previous
+
+
+def progress_enabled() -> bool:
+    return _switch["enabled"]
+
 
 def bars_wanted(requested: bool = True, stream=None) -> bool:
     """True when a bar should be drawn: asked for, not switched off, and the stream is a terminal."""
-    if not requested or os.environ.get("SCENEVGGT_NO_PROGRESS", "") not in ("", "0"):
+    if not requested or not _switch["enabled"]:
         return False
     stream = stream if stream is not None else sys.stderr
     return bool(getattr(stream, "isatty", lambda: False)())

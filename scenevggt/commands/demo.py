@@ -53,7 +53,6 @@ def _device(args: argparse.Namespace) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    import os
     import shutil
     import tempfile
     import time
@@ -90,8 +89,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         temp = Path(tempfile.mkdtemp(prefix="scenevggt-demo-"))
         output, scene = temp / "demo.mcap", temp / "demo.input.mcap"
-    if args.no_progress:  # the converters' progress bars listen to this switch
-        os.environ["SCENEVGGT_NO_PROGRESS"] = "1"
+    from converters.progress import progress_enabled, set_progress
+
+    # the converters' bars (the rendering) have no flag of their own: switched off here, restored at the end
+    progress_before = set_progress(progress_enabled() and not args.no_progress)
     rendered = False
     try:
         # every option is checked before the long work: building the pipeline loads the backend, its weights
@@ -123,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
             print("what the user hears at the end of the walk:")
             print(format_answer(answer_at(output)))
     finally:
+        set_progress(progress_before)
         if temp is not None:
             shutil.rmtree(temp, ignore_errors=True)
         elif rendered:  # a failed run leaves no rendered input behind to block the rerun
