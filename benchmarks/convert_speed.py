@@ -29,12 +29,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from converters.image_files import load_color, load_depth_png  # noqa: E402
-from converters.parallel import default_workers, ordered_map  # noqa: E402
-from converters.progress import set_progress  # noqa: E402
-from converters.tum.convert import TumOptions, convert_tum, depth_to_metres  # noqa: E402
+from converters.image_files import load_color, load_depth_png
+from converters.parallel import default_workers, ordered_map
+from converters.progress import set_progress
+from converters.tum.convert import TumOptions, convert_tum, depth_to_metres
 
 T0 = 1_305_031_102.0  # a fr1-like epoch
 

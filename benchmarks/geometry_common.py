@@ -2,18 +2,15 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
-from converters.synthetic.config import SynthConfig  # noqa: E402
-from converters.synthetic.generate import SyntheticScene  # noqa: E402
-from data_schemas.records import Frame  # noqa: E402
+from converters.synthetic.config import SynthConfig
+from converters.synthetic.generate import SyntheticScene
+from data_schemas.records import Frame
 
 
 def synthetic_frames(config: SynthConfig, with_instances: bool = False):

@@ -27,11 +27,10 @@ import cv2
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
 
-from recorders.encoding import ColorCodec  # noqa: E402
-from recorders.recorder import RecordOptions, record  # noqa: E402
-from recorders.synthetic_source import SyntheticSource, render_pattern  # noqa: E402
+from recorders.encoding import ColorCodec
+from recorders.recorder import RecordOptions, record
+from recorders.synthetic_source import SyntheticSource, render_pattern
 
 SHARED = Path(os.environ.get("SCENEVGGT_SHARED", REPO.parent / "shared"))
 TUM = SHARED / "fixtures" / "tum_fr1_xyz_frames"

@@ -18,14 +18,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from data_schemas import topics as T  # noqa: E402
-from data_schemas.messages import calibration, compressed_image  # noqa: E402
-from data_schemas.records import CameraIntrinsics  # noqa: E402
-from data_schemas.writer import McapWriter  # noqa: E402
-from scenevggt.config import PipelineConfig  # noqa: E402
-from scenevggt.replay import ReplayOptions, replay  # noqa: E402
+from data_schemas import topics as T
+from data_schemas.messages import calibration, compressed_image
+from data_schemas.records import CameraIntrinsics
+from data_schemas.writer import McapWriter
+from scenevggt.config import PipelineConfig
+from scenevggt.replay import ReplayOptions, replay
 
 PERIOD_NS = 33_333_333
 

@@ -20,11 +20,9 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
-from converters.progress import set_progress  # noqa: E402
-from converters.synthetic import colour_camera, kinect_depth, path, sensor_timing  # noqa: E402
+from converters.progress import set_progress
+from converters.synthetic import colour_camera, kinect_depth, path, sensor_timing
 
 # row name -> (SynthConfig overrides, {module: {constant: value}})
 ROWS: dict[str, tuple[dict, dict]] = {

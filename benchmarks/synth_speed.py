@@ -25,15 +25,13 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from converters.synthetic import SynthConfig, SyntheticScene, generate_synthetic_mcap  # noqa: E402
-from converters.synthetic.textures import build_atlas  # noqa: E402
-from converters.synthetic.write_mcap import encode_png  # noqa: E402
-from data_schemas.messages import depth_image_metres  # noqa: E402
+from converters.synthetic import SynthConfig, SyntheticScene, generate_synthetic_mcap
+from converters.synthetic.textures import build_atlas
+from converters.synthetic.write_mcap import encode_png
+from data_schemas.messages import depth_image_metres
 
 
 def _timed(fn):

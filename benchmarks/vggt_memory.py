@@ -22,13 +22,11 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-if str(REPO) not in sys.path:
-    sys.path.insert(0, str(REPO))
 
-import torch  # noqa: E402
+import torch
 
-from scenevggt.model import VGGT, VGGTConfig  # noqa: E402
-from scenevggt.model.inference import autocast_dtype  # noqa: E402
+from scenevggt.model import VGGT, VGGTConfig
+from scenevggt.model.inference import autocast_dtype
 
 # README "Runtime and GPU Memory": aggregator only, one H100, Flash Attention 3.
 PUBLISHED = {1: (0.04, 1.88), 2: (0.05, 2.07), 4: (0.07, 2.45), 8: (0.11, 3.23), 10: (0.14, 3.63),
