@@ -33,6 +33,7 @@ class GraphSettings:
     loop_min_overlap: float = 0.8  # accepted above this fraction of the candidate's own reference fitness
     max_correspondence_m: float = 0.03  # the information matrices' inlier distance
     edge_prune: float = 0.25  # line-process weight below which a loop edge is dropped
+    failed_link_weight: float = 1e-3  # information kept on the motion-model link of a keyframe whose tracking failed
     optimise: bool = True
 
 
@@ -67,13 +68,18 @@ class KeyframeGraph:
     optimisations: int = 0
 
     def add(self, key: int, image: OdometryImage, pose: np.ndarray, register: Register,
-            tracked_from: int | None = None) -> np.ndarray:
-        """Add a keyframe tracked from keyframe `tracked_from`; returns its (possibly corrected) pose."""
+            tracked_from: int | None = None, weak: bool = False) -> np.ndarray:
+        """Add a keyframe tracked from keyframe `tracked_from`; returns its (possibly corrected) pose.
+
+        `weak`: the pose is only a motion-model guess (its registration failed), so its link to
+        `tracked_from` gets `failed_link_weight` of the information it would have.
+        """
         s = self.settings
         previous = self._node(tracked_from) if tracked_from is not None else None
         if previous is not None:
             T_prev_new = np.linalg.inv(previous.pose) @ pose
-            self._connect(self._image(previous), previous.key, key, image, T_prev_new, loop=False)
+            self._connect(self._image(previous), previous.key, key, image, T_prev_new, loop=False,
+                          weight=s.failed_link_weight if weak else 1.0)
         node = _Node(key, StoredImage.of(image), image, np.array(pose, dtype=np.float64), 1.0)
         found = 0
         for candidate in self._candidates(pose, {tracked_from} if previous is not None else set()):
@@ -121,9 +127,10 @@ class KeyframeGraph:
         return None
 
     def _connect(self, source_image: OdometryImage, source: int, target: int, target_image: OdometryImage,
-                 T_source_target: np.ndarray, loop: bool) -> None:
+                 T_source_target: np.ndarray, loop: bool, weight: float = 1.0) -> None:
         T_target_source = np.linalg.inv(T_source_target)
-        info = information_matrix(source_image, target_image, T_target_source, self.settings.max_correspondence_m)
+        info = weight * information_matrix(source_image, target_image, T_target_source,
+                                           self.settings.max_correspondence_m)
         self.edges.append(_Edge(source, target, T_target_source, info, loop))
 
     def _candidates(self, pose: np.ndarray, exclude: set[int]) -> list[_Node]:

@@ -178,6 +178,11 @@ class KeyframeTracker:
         self.keyframe = (image, self.keyframe[1])
         self.graph.replace_image(self.keyframe_serial, image)
 
+    def _corrected(self, image: OdometryImage, pose: np.ndarray, corrected: np.ndarray) -> None:
+        if not np.array_equal(corrected, pose):
+            self._correction = corrected @ np.linalg.inv(pose)
+            self.keyframe = (image, corrected)
+
     def _track_rgbd(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
                     capture: tuple | None = None) -> tuple[TrackedFrame, OdometryImage]:
         """The frame's pose and its image (re-timed when the keyframe was)."""
@@ -208,10 +213,13 @@ class KeyframeTracker:
         if pose is None:
             self.failures += 1
             # Start over from here: a keyframe the camera has left behind would keep failing.
+            tracked_from = self.keyframe_serial
             self._new_keyframe(image, guess, t_ns)
-            self.graph = KeyframeGraph(s.graph)  # no measured link to what came before
-            self.graph.add(self.keyframe_serial, image, guess, self._register)
-            return TrackedFrame(guess, "failed", fitness), image
+            # Only the motion model links it to what came before: a weak edge, which a loop edge to an earlier
+            # keyframe overrides (that is the relocalisation).
+            corrected = self.graph.add(self.keyframe_serial, image, guess, self._register, tracked_from, weak=True)
+            self._corrected(image, guess, corrected)
+            return TrackedFrame(corrected, "failed", fitness), image
         rel = np.linalg.inv(self.keyframe[1]) @ pose
         far = (np.degrees(rotation_angle(rel[:3, :3])) > s.keyframe_angle_deg
                or np.linalg.norm(rel[:3, 3]) > s.keyframe_distance_m or self.since_keyframe >= s.keyframe_interval)
@@ -219,8 +227,6 @@ class KeyframeTracker:
             tracked_from = self.keyframe_serial
             self._new_keyframe(image, pose, t_ns, capture)
             corrected = self.graph.add(self.keyframe_serial, image, pose, self._register, tracked_from)
-            if not np.array_equal(corrected, pose):
-                self._correction = corrected @ np.linalg.inv(pose)
-                self.keyframe = (image, corrected)
+            self._corrected(image, pose, corrected)
             return TrackedFrame(corrected, "keyframe", fitness), image
         return TrackedFrame(pose, "tracked", fitness), image
