@@ -35,7 +35,8 @@ def use_fast_crc(module: ModuleType) -> bool:
         return False
     probe = b"scenevggt" * 1000
     if getattr(module, "zlib", None) is zlib and crc32(probe, 7) == zlib.crc32(probe, 7):
-        module.zlib = _ZlibWithFastCrc(crc32)
+        # setattr: `module` is any module, so its static type does not know the `zlib` it holds
+        setattr(module, "zlib", _ZlibWithFastCrc(crc32))  # noqa: B010
         return True
     return False
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 from bisect import bisect_right
 from collections import OrderedDict
-from typing import Iterator
+from typing import Iterator, Sequence, TypeVar
 
 import cv2
 import numpy as np
@@ -50,7 +50,8 @@ def decode_color_message(msg, where: str) -> np.ndarray:
     row = msg.width * channels
     if msg.step < row or len(msg.data) < msg.step * msg.height:
         raise ContractError(f"{where}: RawImage data too short for {msg.width}x{msg.height} {msg.encoding}")
-    img = np.frombuffer(msg.data, np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)[:, :row]
+    img: np.ndarray = np.frombuffer(msg.data, np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)
+    img = img[:, :row]
     img = img.reshape(msg.height, msg.width, channels)
     if conversion is not None:
         img = cv2.cvtColor(img, conversion)
@@ -169,11 +170,15 @@ class FrameSource:
     def __len__(self) -> int:
         return len(self.color_ns)
 
-    def _intrinsics_at(self, topic: str, t: int) -> CameraIntrinsics | None:
-        return _latest_at(self._calib.get(topic, []), t)
+    def _color_intrinsics_at(self, t: int) -> CameraIntrinsics:
+        return _latest_at(self._calib[T.COLOR_CALIBRATION], t)  # never empty: _first_pass refused that
+
+    def _depth_intrinsics_at(self, t: int) -> CameraIntrinsics | None:
+        entries = self._calib[T.DEPTH_CALIBRATION]
+        return _latest_at(entries, t) if entries else None
 
     def _classes_at(self, t: int) -> dict[int, str] | None:
-        return _latest_at(self._classes, t)
+        return _latest_at(self._classes, t) if self._classes else None
 
     def __iter__(self) -> Iterator[Frame]:
         if len(self.color_ns) == 0:
@@ -246,7 +251,7 @@ class FrameSource:
         return True
 
     def _frame(self, index: int, c: int, parts: dict) -> Frame:
-        intr = self._intrinsics_at(T.COLOR_CALIBRATION, c)
+        intr = self._color_intrinsics_at(c)
         rgb = parts["rgb"]
         if (rgb.shape[1], rgb.shape[0]) != (intr.width, intr.height):
             raise ContractError(f"{self.path}: colour image at t={c} ns is {rgb.shape[1]}x{rgb.shape[0]} but its "
@@ -254,7 +259,7 @@ class FrameSource:
         depth = parts.get("depth")
         depth_intr = None
         if depth is not None:
-            depth_intr = self._intrinsics_at(T.DEPTH_CALIBRATION, c) or intr
+            depth_intr = self._depth_intrinsics_at(c) or intr
             if (depth.shape[1], depth.shape[0]) != (depth_intr.width, depth_intr.height):
                 depth_intr = depth_intr.scaled(depth.shape[1], depth.shape[0])
         instances = parts.get("instances")
@@ -264,10 +269,12 @@ class FrameSource:
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None)
 
 
-def _latest_at(entries: list[tuple[int, object]], t: int):
-    """The value of the last (stamp, value) entry at or before t (the first one if all are later), None if none.
-    Entries are in log-time order; a binary search because some writers repeat calibration on every frame."""
-    if not entries:
-        return None
+_V = TypeVar("_V")
+
+
+def _latest_at(entries: Sequence[tuple[int, _V]], t: int) -> _V:
+    """The value of the last (stamp, value) entry at or before t (the first one if all are later).
+    Entries are in log-time order and not empty; a binary search because some writers repeat calibration on
+    every frame."""
     k = bisect_right(entries, t, key=lambda entry: entry[0])
     return entries[max(k - 1, 0)][1]

@@ -56,7 +56,9 @@ class InspectReport:
 
     @property
     def duration_s(self) -> float:
-        return 0.0 if self.start_ns is None else (self.end_ns - self.start_ns) / 1e9
+        if self.start_ns is None or self.end_ns is None:  # no messages (both are set by the first one)
+            return 0.0
+        return (self.end_ns - self.start_ns) / 1e9
 
     def as_dict(self) -> dict:
         out = asdict(self)
@@ -76,8 +78,8 @@ def inspect_mcap(path: str | os.PathLike) -> InspectReport:
     report = InspectReport(
         path=str(f.path), size_bytes=f.path.stat().st_size, library=header.library, profile=header.profile,
         has_summary=f.has_summary, truncated=f.truncated, message_count=sum(t.count for t in topics.values()),
-        start_ns=min((t.start_ns for t in topics.values()), default=None),
-        end_ns=max((t.end_ns for t in topics.values()), default=None),
+        start_ns=min((t.start_ns for t in topics.values() if t.start_ns is not None), default=None),
+        end_ns=max((t.end_ns for t in topics.values() if t.end_ns is not None), default=None),
         attachments=f.attachment_names())
     warnings = report.warnings
     if not f.has_summary:

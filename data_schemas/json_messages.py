@@ -130,8 +130,17 @@ def decode_json(data: bytes, where: str = "message") -> dict[str, Any]:
         raise ContractError(f"{where}: not valid JSON ({exc})") from None
 
 
-def _vec(v) -> tuple[float, float, float] | None:
-    return None if v is None else tuple(float(x) for x in v)
+def _vec3(v: Any, field: str) -> tuple[float, float, float]:
+    """A 3-vector field; anything but three numbers breaks the contract (its schema says 3 items)."""
+    try:
+        x, y, z = v
+        return float(x), float(y), float(z)
+    except (TypeError, ValueError):
+        raise ContractError(f"{field}: expected 3 numbers, got {v!r}") from None
+
+
+def _optional_vec3(v: Any, field: str) -> tuple[float, float, float] | None:
+    return None if v is None else _vec3(v, field)
 
 
 def object_states_message(timestamp_ns: int, objects: list[ObjectState], block_index: int | None = None) -> dict:
@@ -146,8 +155,9 @@ def decode_object_states(msg: dict) -> list[ObjectState]:
     for o in msg.get("objects", []):
         out.append(ObjectState(
             object_id=int(o["object_id"]), class_name=o["class_name"], state=o["state"],
-            confidence=float(o["confidence"]), position=_vec(o["position"]),
-            box_min=_vec(o.get("box_min", o["position"])), box_max=_vec(o.get("box_max", o["position"])),
+            confidence=float(o["confidence"]), position=_vec3(o["position"], "object_states.position"),
+            box_min=_vec3(o.get("box_min", o["position"]), "object_states.box_min"),
+            box_max=_vec3(o.get("box_max", o["position"]), "object_states.box_max"),
             first_seen_ns=int(o.get("first_seen_ns", 0)), last_seen_ns=int(o.get("last_seen_ns", 0)),
             distance_m=o.get("distance_m"), bearing_deg=o.get("bearing_deg")))
     return out
@@ -159,7 +169,8 @@ def change_events_message(timestamp_ns: int, events: list[ChangeEvent]) -> dict:
 
 def decode_change_events(msg: dict) -> list[ChangeEvent]:
     return [ChangeEvent(int(e["timestamp_ns"]), int(e["object_id"]), e["class_name"], e["kind"],
-                        _vec(e.get("position")), e.get("detail", "")) for e in msg.get("events", [])]
+                        _optional_vec3(e.get("position"), "change_events.position"), e.get("detail", ""))
+            for e in msg.get("events", [])]
 
 
 def seat_answers_message(timestamp_ns: int, seats: list[SeatAnswer]) -> dict:
@@ -167,8 +178,8 @@ def seat_answers_message(timestamp_ns: int, seats: list[SeatAnswer]) -> dict:
 
 
 def decode_seat_answers(msg: dict) -> list[SeatAnswer]:
-    return [SeatAnswer(int(s["seat_id"]), s["class_name"], s["status"], _vec(s["position"]), s.get("distance_m"),
-                       s.get("bearing_deg"), [int(i) for i in s.get("occupant_ids", [])])
+    return [SeatAnswer(int(s["seat_id"]), s["class_name"], s["status"], _vec3(s["position"], "seat_answers.position"),
+                       s.get("distance_m"), s.get("bearing_deg"), [int(i) for i in s.get("occupant_ids", [])])
             for s in msg.get("seats", [])]
 
 
@@ -193,4 +204,5 @@ def imu_message(sample: ImuSample) -> dict:
 
 def decode_imu(msg: dict) -> ImuSample:
     av = msg.get("angular_velocity")
-    return ImuSample(int(msg["timestamp_ns"]), _vec(msg["linear_acceleration"]), _vec(av))
+    return ImuSample(int(msg["timestamp_ns"]), _vec3(msg["linear_acceleration"], "imu.linear_acceleration"),
+                     _optional_vec3(av, "imu.angular_velocity"))

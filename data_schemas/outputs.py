@@ -22,7 +22,7 @@ This module knows nothing about the pipeline package: it takes duck-typed result
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
@@ -146,11 +146,11 @@ class ViewerChannels:
         return [(t, self.raw_by_time[t], self.gt_by_time[t]) for t in sorted(self.raw_by_time) if t in self.gt_by_time]
 
     def final_messages(self, topics: set[str] | None, T_world_gtworld: np.ndarray | None = None,
-                       errors: list[tuple[int, float, float]] = ()) -> list[tuple[str, Any, int]]:
+                       errors: Sequence[tuple[int, float, float]] = ()) -> list[tuple[str, Any, int]]:
         """After the last block: the accumulated map if not just sent, and the ground-truth fit when given
         (`errors`: time, translation m, rotation deg per frame)."""
         out: list[tuple[str, Any, int]] = []
-        if self.last_ns is None:
+        if self.first_ns is None or self.last_ns is None:  # no frame yet (both are set by the first one)
             return out
         if self.map.unpublished and _enabled(T.MAP_ACCUMULATED, topics):
             out.append((T.MAP_ACCUMULATED, self.map.message(self.last_ns), self.last_ns))

@@ -7,13 +7,13 @@ import os
 import struct
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any, Callable, Generator, Iterable, Iterator
 
 import mcap.stream_reader as _mcap_stream_reader
 import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
-from mcap.records import Channel, MessageIndex, Schema
+from mcap.records import Channel, ChunkIndex, MessageIndex, Schema
 from mcap.stream_reader import StreamReader
 
 from .errors import ContractError, McapFormatError
@@ -200,7 +200,7 @@ class McapFile:
         ranges: dict[int, list[int]] = {}
         try:
             with open(self.path, "rb") as f:
-                for chunk in self._summary.chunk_indexes if self.indexed else []:
+                for chunk in self._chunk_indexes():
                     for cid, offset in chunk.message_index_offsets.items():
                         f.seek(offset)
                         record = next(StreamReader(f, skip_magic=True).records)
@@ -211,7 +211,7 @@ class McapFile:
                         times = [t for t, _ in record.records]
                         r = ranges.setdefault(cid, [min(times), max(times)])
                         r[0], r[1] = min(r[0], min(times)), max(r[1], max(times))
-            if self.indexed and any(c.message_index_offsets for c in self._summary.chunk_indexes):
+            if any(c.message_index_offsets for c in self._chunk_indexes()):
                 return {k: (v[0], v[1]) for k, v in ranges.items()}
         except (*_DAMAGE, StopIteration):
             pass
@@ -240,30 +240,31 @@ class McapFile:
     @property
     def indexed(self) -> bool:
         """True when the summary has chunk indexes: log-time order comes from the index, memory bounded."""
-        return self._summary is not None and len(self._summary.chunk_indexes) > 0
+        return len(self._chunk_indexes()) > 0
+
+    def _chunk_indexes(self) -> list[ChunkIndex]:
+        return self._summary.chunk_indexes if self._summary is not None else []
 
     def _raw_iter(self, topics: Iterable[str] | None, *, log_time_order: bool = True, start_ns: int | None = None,
                   end_ns: int | None = None) -> Iterator[tuple[Schema | None, Channel, Any]]:
-        kwargs = {}
-        if start_ns is not None:
-            kwargs["starting_at"] = int(start_ns)
-        if end_ns is not None:
-            kwargs["ending_at"] = int(end_ns)
+        starting_at = None if start_ns is None else int(start_ns)
+        ending_at = None if end_ns is None else int(end_ns)
         topic_list = list(topics) if topics is not None else None
         f = open(self.path, "rb")
         count = 0
         try:
             if self.indexed:
                 reader = make_reader(f, validate_crcs=True)
-                for item in reader.iter_messages(topics=topic_list, log_time_order=log_time_order, **kwargs):
+                for item in reader.iter_messages(topics=topic_list, log_time_order=log_time_order,
+                                                 starting_at=starting_at, ending_at=ending_at):
                     count += 1
                     yield item
                 return
             # No index (crashed writer, unchunked file): the library would sort the whole file in memory.
             # Read linearly; for log-time order, a bounded reorder buffer absorbs local disorder (sensors
             # written a little out of step) and anything further out of order is an error, not a silent sort.
-            stream = NonSeekingReader(f, validate_crcs=True).iter_messages(topics=topic_list, log_time_order=False,
-                                                                           **kwargs)
+            stream = NonSeekingReader(f, validate_crcs=True).iter_messages(
+                topics=topic_list, log_time_order=False, starting_at=starting_at, ending_at=ending_at)
             if not log_time_order:
                 for item in stream:
                     count += 1
@@ -271,21 +272,19 @@ class McapFile:
                 return
             heap: list = []
             held_bytes = 0
-            last = None
+            last: int | None = None  # log time of the message yielded last
             for n, item in enumerate(stream):
                 heapq.heappush(heap, (item[2].log_time, n, item))
                 held_bytes += len(item[2].data)
                 while heap and (len(heap) > _REORDER_MESSAGES or held_bytes > _REORDER_BYTES):
-                    last = self._pop_in_order(heap, last)
-                    held_bytes -= len(last[1][2].data)
+                    last, oldest = self._pop_in_order(heap, last)
+                    held_bytes -= len(oldest[2].data)
                     count += 1
-                    yield last[1]
-                    last = last[0]
+                    yield oldest
             while heap:
-                last = self._pop_in_order(heap, last)
+                last, oldest = self._pop_in_order(heap, last)
                 count += 1
-                yield last[1]
-                last = last[0]
+                yield oldest
         except McapFormatError:
             raise
         except Exception as exc:  # the library's and its decompressors' errors on damaged bytes (see _DAMAGE)
@@ -329,7 +328,7 @@ class McapFile:
         return result
 
     def messages(self, topics: Iterable[str] | None = None, *, start_ns: int | None = None,
-                 end_ns: int | None = None) -> Iterator[DecodedMessage]:
+                 end_ns: int | None = None) -> Generator[DecodedMessage, None, None]:
         """Decoded messages in log-time order (ties in file order), `[start_ns, end_ns]` inclusive."""
         for schema, channel, message in self._raw_iter(topics, start_ns=start_ns, end_ns=end_ns):
             yield DecodedMessage(channel.topic, message.log_time, message.publish_time, message.sequence,
@@ -342,33 +341,33 @@ class McapFile:
             return decode_json(data, where)
         if channel.message_encoding == "protobuf" and schema is not None:
             cls = PROTOBUF_CLASSES.get(schema.name)
-            if cls is None:
+            decode: Callable[[bytes], Any]
+            if cls is not None:
+                decode = cls.FromString
+            else:
                 try:
-                    cls = _dynamic_protobuf_class(schema)
+                    decode = _dynamic_protobuf_decoder(schema)
                 except Exception as exc:  # a schema record that is not a FileDescriptorSet
                     raise ContractError(f"{where}: its schema {schema.name!r} is not a valid protobuf "
                                         f"FileDescriptorSet ({type(exc).__name__}: {exc})") from None
             try:
-                return cls.FromString(data)
+                return decode(data)
             except Exception as exc:  # protobuf raises DecodeError and friends
                 raise ContractError(f"{where}: cannot decode {schema.name} ({exc})") from None
         raise ContractError(f"{where}: unsupported message encoding {channel.message_encoding!r}")
 
 
-_DYNAMIC: dict[tuple[str, bytes], type] = {}
+_DYNAMIC: dict[tuple[str, bytes], Callable[[bytes], Any]] = {}
 
 
-def _dynamic_protobuf_class(schema: Schema) -> type:
+def _dynamic_protobuf_decoder(schema: Schema) -> Callable[[bytes], Any]:
+    """A decoder built from the file's own schema record, for protobuf types we have no class for."""
     key = (schema.name, schema.data)
     if key not in _DYNAMIC:
         from mcap_protobuf.decoder import DecoderFactory
 
         decoder = DecoderFactory().decoder_for("protobuf", schema)
-
-        class _Wrapper:
-            @staticmethod
-            def FromString(data: bytes):
-                return decoder(data)
-
-        _DYNAMIC[key] = _Wrapper
+        if decoder is None:
+            raise ValueError(f"the schema's encoding is {schema.encoding!r}, not protobuf")
+        _DYNAMIC[key] = decoder
     return _DYNAMIC[key]

@@ -55,8 +55,9 @@ def _check_field(field: Any, path: str, problems: list[str]) -> None:
     elif kind == "object":
         _check_object(field, path, problems)
     elif kind == "array":
-        items = field.get("items")
-        item_kind = items.get("type") if isinstance(items, dict) else None
+        found = field.get("items")
+        items: dict[str, Any] = found if isinstance(found, dict) else {}
+        item_kind = items.get("type")
         if item_kind == "object":
             _check_object(items, f"{path}[]", problems)
         elif item_kind not in _SCALARS:

@@ -31,7 +31,7 @@ class SerializedMessage:
     """A protobuf message already serialized (deterministic=True) by `serialized(msg)`, e.g. on a worker thread,
     so the single writer thread does not spend its time copying large images (same bytes as the message)."""
 
-    pb_class: type
+    pb_class: type[Message]
     data: bytes
 
 
@@ -82,7 +82,7 @@ class McapWriter:
     def tmp_path(self):
         return self._out.tmp_path
 
-    def _schema_id(self, name: str, encoding: str, pb_class: type | None) -> int:
+    def _schema_id(self, name: str, encoding: str, pb_class: type[Message] | None) -> int:
         if name not in self._schemas:
             if encoding == "protobuf":
                 data = build_file_descriptor_set(pb_class).SerializeToString()
@@ -92,7 +92,7 @@ class McapWriter:
                 self._schemas[name] = self._writer.register_schema(name, "jsonschema", data)
         return self._schemas[name]
 
-    def _channel_id(self, topic: str, pb_class: type | None) -> int:
+    def _channel_id(self, topic: str, pb_class: type[Message] | None) -> int:
         if topic not in self._channels:
             spec = spec_for(topic)
             if spec.encoding == "protobuf" and pb_class is not None and pb_class.DESCRIPTOR.full_name != spec.schema:

@@ -140,6 +140,14 @@ def test_json_encoding_is_deterministic():
     assert decode_imu(imu_message(sample)) == sample
 
 
+@pytest.mark.parametrize("vector", [[0.1, 9.8], [0.1, 9.8, 0.0, 1.0], [0.1, None, 0.0], None])
+def test_a_vector_that_is_not_three_numbers_is_a_contract_error(vector):
+    message = {"timestamp_ns": 12, "linear_acceleration": vector}
+    with pytest.raises(ContractError, match="imu.linear_acceleration: expected 3 numbers"):
+        decode_imu(message)
+    assert decode_imu({**message, "linear_acceleration": [1, 2, 3]}).linear_acceleration == (1.0, 2.0, 3.0)
+
+
 def test_recording_metadata_checks_keys():
     m = meta(**{M.HAS_IMU: True})
     assert m[M.HAS_IMU] == "true" and m[M.CONTRACT_VERSION] == "1"
