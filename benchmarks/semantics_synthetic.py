@@ -63,7 +63,7 @@ def run_one(path: str, args) -> dict:
         config.geometry.keyframes = args.keyframes
     segmenter = BleedingSegmenter(RecordedSegmenter(), args.mask_bleed) if args.mask_bleed > 0 else None
     if args.oracle:
-        from scenevggt.semantics.oracle_pipeline import OraclePipeline
+        from scenevggt.testing.oracle_pipeline import OraclePipeline
 
         pipeline = OraclePipeline(config)
         if segmenter is not None:

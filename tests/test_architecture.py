@@ -19,6 +19,15 @@ IO_MODULES = ("mcap", "mcap_protobuf", "data_schemas.reader", "data_schemas.writ
               "converters", "recorders", "scenevggt.replay", "scenevggt.commands", "scenevggt.cli",
               "scenevggt.eval", "scenevggt.diff")
 GROUND = ("converters", "recorders", "data_schemas")
+# Helpers for tests and benchmarks only (toy scene, oracle geometry, stress weights): the library never needs them.
+TESTING = "scenevggt/testing"
+
+
+def library_parts(root: Path = ROOT) -> tuple[str, ...]:
+    """Every folder and top-level module of the installed library, scenevggt/testing left out."""
+    parts = [p.relative_to(root).as_posix() for p in sorted((root / "scenevggt").iterdir())
+             if (p.is_dir() and (p / "__init__.py").exists()) or p.suffix == ".py"]
+    return (*GROUND, *(part for part in parts if part != TESTING))
 
 
 def imported_modules(path: Path, root: Path = ROOT) -> list[str]:
@@ -40,7 +49,8 @@ def imported_modules(path: Path, root: Path = ROOT) -> list[str]:
 def violations(folders: tuple[str, ...], forbidden: tuple[str, ...], root: Path = ROOT) -> list[str]:
     found = []
     for folder in folders:
-        for path in sorted((root / folder).rglob("*.py")):
+        paths = [root / folder] if folder.endswith(".py") else sorted((root / folder).rglob("*.py"))
+        for path in paths:
             for name in imported_modules(path, root):
                 if any(name == bad or name.startswith(bad + ".") for bad in forbidden):
                     found.append(f"{path.relative_to(root)} imports {name}")
@@ -57,6 +67,23 @@ def test_data_schemas_depends_on_nothing_of_ours():
 
 def test_pipeline_core_does_no_io():
     assert violations(CORE, IO_MODULES) == []
+
+
+def test_the_library_never_imports_the_testing_helpers():
+    parts = library_parts()
+    assert {"scenevggt/cli.py", "scenevggt/pipeline", "scenevggt/eval", "data_schemas"} <= set(parts)
+    assert TESTING not in parts
+    assert violations(parts, ("scenevggt.testing",)) == []
+
+
+def test_testing_rule_sees_top_level_modules_and_spares_the_testing_package(tmp_path):
+    (tmp_path / "scenevggt" / "testing").mkdir(parents=True)
+    (tmp_path / "scenevggt" / "testing" / "__init__.py").write_text("from scenevggt.testing import toy_scene\n")
+    (tmp_path / "scenevggt" / "config.py").write_text("from .testing.toy_scene import toy_frames\n")
+    parts = library_parts(tmp_path)
+    assert "scenevggt/config.py" in parts and TESTING not in parts
+    assert violations(parts, ("scenevggt.testing",), root=tmp_path) == [
+        "scenevggt/config.py imports scenevggt.testing.toy_scene"]
 
 
 @pytest.mark.parametrize("line, caught", [

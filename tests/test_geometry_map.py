@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from data_schemas.records import CameraIntrinsics
-from scenevggt.geometry.toy_scene import toy_frames
 from scenevggt.geometry.unproject import unproject
 from scenevggt.geometry.voxel_map import VoxelMap
+from scenevggt.testing.toy_scene import toy_frames
 
 
 def test_unproject_inverts_projection():

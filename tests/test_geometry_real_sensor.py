@@ -11,7 +11,7 @@ from scenevggt.geometry.depth_timing import depth_at_colour_time
 from scenevggt.geometry.motion_model import Velocity
 from scenevggt.geometry.rgbd_backend import RGBDBackend
 from scenevggt.geometry.rotations import rotation_angle
-from scenevggt.geometry.toy_scene import ToyRoom, look_at
+from scenevggt.testing.toy_scene import ToyRoom, look_at
 
 FPS = 30
 DEPTH_LAG_S = 0.015  # a Kinect-like offset of depth after colour

@@ -11,7 +11,7 @@ from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.rgbd_backend import RGBDBackend
 from scenevggt.geometry.rotations import rotation_angle
 from scenevggt.geometry.sensor_depth import depth_on_colour_grid
-from scenevggt.geometry.toy_scene import toy_frames
+from scenevggt.testing.toy_scene import toy_frames
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import torch
 
 from scenevggt.errors import ModelError
 from scenevggt.model import VGGT, VGGTConfig, infer
-from scenevggt.model.testing import stress_init_
+from scenevggt.testing.stress_init import stress_init_
 
 torch.set_num_threads(1)
 

@@ -12,7 +12,7 @@ from scenevggt.errors import ModelError
 from scenevggt.model import (VGGT, PreprocessInfo, VGGTConfig, extri_intri_to_pose_encoding, infer, pil_bicubic_resize,
                              pose_encoding_to_extri_intri, preprocess_images, to_prediction)
 from scenevggt.model.pose_encoding import mat_to_quat, quat_to_mat
-from scenevggt.model.testing import stress_init_
+from scenevggt.testing.stress_init import stress_init_
 
 torch.set_num_threads(1)
 

@@ -9,11 +9,11 @@ import torch
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import ModelError
 from scenevggt.geometry.config import GeometryConfig
-from scenevggt.geometry.toy_scene import toy_frames
 from scenevggt.geometry.vggt_backend import VGGTGeometryBackend, build_vggt_backend
 from scenevggt.model import VGGT, VGGTConfig
-from scenevggt.model.testing import stress_init_
 from scenevggt.pipeline.factory import build_pipeline
+from scenevggt.testing.stress_init import stress_init_
+from scenevggt.testing.toy_scene import toy_frames
 
 TINY = dict(patch_embed="conv", embed_dim=64, depth=3, num_heads=2, camera_trunk_depth=1, camera_num_heads=2,
             dpt_features=16, dpt_out_channels=(8, 16, 32, 32), head_layers=(0, 1, 1, 2), track_features=16,

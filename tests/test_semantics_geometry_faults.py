@@ -9,8 +9,8 @@ import pytest
 from box_scene import FLOOR_Y, block_thing, chair, frame, intrinsics, look_at, perturb
 from scenevggt.semantics.config import SemanticsConfig
 from scenevggt.semantics.lifting import lift_mask
-from scenevggt.semantics.oracle import oracle_block
 from scenevggt.semantics.stage import SemanticStage
+from scenevggt.testing.oracle_geometry import oracle_block
 
 N = 10  # frames per block (the pipeline's default block size)
 AWAY = look_at((0, 0, 0), (0, 0, -3))  # facing the other way: nothing of the scene in view

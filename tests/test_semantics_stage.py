@@ -9,8 +9,8 @@ from data_schemas.records import CameraIntrinsics, Frame
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import ConfigError, PipelineError
 from scenevggt.semantics.config import SemanticsConfig
-from scenevggt.semantics.oracle import oracle_block
 from scenevggt.semantics.stage import SemanticResult, SemanticStage
+from scenevggt.testing.oracle_geometry import oracle_block
 
 H, W = 60, 80
 K = CameraIntrinsics(W, H, 60.0, 60.0, 39.5, 29.5)

@@ -275,7 +275,7 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
     diagnostics. Memory stays bounded: GT frames are kept only until their block's result arrives."""
     from data_schemas.frames import FrameSource
 
-    from scenevggt.semantics.oracle import depth_at_colour
+    from scenevggt.geometry.sensor_depth import depth_at_colour
 
     objects, seats, events = ground_truth_channels(path)
     scorer = SyntheticScorer(events)

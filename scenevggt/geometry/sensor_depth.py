@@ -42,6 +42,24 @@ def depth_on_colour_grid(frame: Frame) -> np.ndarray | None:
     return on_colour_grid(depth, frame)
 
 
+def depth_at_colour(frame: Frame) -> np.ndarray:
+    """The frame's depth resized to the colour resolution (nearest; NaN and 0 stay invalid).
+
+    A plain resize, not `on_colour_grid`'s remap through both intrinsics: ground-truth scoring and the oracle
+    geometry (scenevggt.testing) read rendered depth that is already registered to the colour image.
+    """
+    import cv2
+
+    if frame.depth is None:
+        raise ValueError(f"frame {frame.index} has no depth")
+    h, w = frame.rgb.shape[:2]
+    d = frame.depth.astype(np.float32)
+    d = np.where(np.isfinite(d) & (d > 0), d, np.nan).astype(np.float32)
+    if d.shape != (h, w):
+        d = cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST)
+    return d
+
+
 def device_confidence_on_colour_grid(frame: Frame) -> np.ndarray | None:
     if frame.depth_confidence is None or frame.depth is None:
         return None

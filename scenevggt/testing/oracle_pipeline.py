@@ -7,11 +7,11 @@ import time
 import numpy as np
 
 from data_schemas.records import Frame
-from scenevggt.config import PipelineConfig
 from scenevggt.block_types import BlockResult, FramePose
+from scenevggt.config import PipelineConfig
+from scenevggt.semantics.stage import SemanticStage
 
-from .oracle import oracle_block
-from .stage import SemanticStage
+from .oracle_geometry import oracle_block
 
 
 class OraclePipeline:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .layers import LayerScale
+from scenevggt.model.layers import LayerScale
 
 
 @torch.no_grad()

@@ -8,21 +8,11 @@ with frame 0's depth and projecting it into every list frame; a point hidden beh
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 
 from data_schemas.records import Frame
 from scenevggt.block_types import BlockGeometry, TrackResult
-
-
-def depth_at_colour(frame: Frame) -> np.ndarray:
-    """The frame's depth resampled to the colour resolution (nearest; NaN and 0 stay invalid)."""
-    h, w = frame.rgb.shape[:2]
-    d = frame.depth.astype(np.float32)
-    d = np.where(np.isfinite(d) & (d > 0), d, np.nan).astype(np.float32)
-    if d.shape != (h, w):
-        d = cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST)
-    return d
+from scenevggt.geometry.sensor_depth import depth_at_colour
 
 
 def reprojection_tracker(depth: np.ndarray, poses: np.ndarray, intrinsics, occlusion_tol_m: float = 0.03):
