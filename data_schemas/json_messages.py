@@ -17,7 +17,7 @@ from dataclasses import asdict
 from typing import Any
 
 from .errors import ContractError
-from .records import ChangeEvent, ImuSample, ObjectState, SeatAnswer
+from .records import ChangeEvent, ImuSample, ObjectState, SeatAnswer, vec3
 
 _VEC3 = {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}
 _OPTIONAL_NUM = {"type": "number", "description": "left out when unknown"}
@@ -133,8 +133,7 @@ def decode_json(data: bytes, where: str = "message") -> dict[str, Any]:
 def _vec3(v: Any, field: str) -> tuple[float, float, float]:
     """A 3-vector field; anything but three numbers breaks the contract (its schema says 3 items)."""
     try:
-        x, y, z = v
-        return float(x), float(y), float(z)
+        return vec3(v)
     except (TypeError, ValueError):
         raise ContractError(f"{field}: expected 3 numbers, got {v!r}") from None
 

@@ -7,8 +7,17 @@ images are uint8 RGB HxWx3; depth is float32 metres (NaN or 0 = invalid); instan
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+
+
+def vec3(values: Any) -> tuple[float, float, float]:
+    """Three numbers (a list, tuple or numpy array) as the plain float triple the records hold.
+
+    Raises TypeError / ValueError for anything that is not exactly three numbers."""
+    x, y, z = values
+    return float(x), float(y), float(z)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ def orb_feature_count(rgb: np.ndarray, max_features: int = 5000) -> int:
     import cv2
 
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
-    return len(cv2.ORB_create(nfeatures=max_features).detect(grey, None))
+    return len(cv2.ORB.create(nfeatures=max_features).detect(grey, None))
 
 
 def select_keyframes(counts: list[int] | np.ndarray, k: int, strategy: str = "orb") -> list[int]:

@@ -53,7 +53,7 @@ def depth_at_colour(frame: Frame) -> np.ndarray:
     if frame.depth is None:
         raise ValueError(f"frame {frame.index} has no depth")
     h, w = frame.rgb.shape[:2]
-    d = frame.depth.astype(np.float32)
+    d: np.ndarray = frame.depth.astype(np.float32)
     d = np.where(np.isfinite(d) & (d > 0), d, np.nan).astype(np.float32)
     if d.shape != (h, w):
         d = cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST)

@@ -8,12 +8,17 @@ query points only exist after segmentation), then they are released: memory stay
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from data_schemas.records import CameraIntrinsics, Frame
 from scenevggt.errors import ModelError
 from scenevggt.block_types import ListPrediction, TrackResult
+
+if TYPE_CHECKING:  # the model (torch) is imported when a backend is built, not with this module
+    from scenevggt.model.preprocess import PreprocessInfo
+    from scenevggt.model.vggt import EncodedFrames
 
 
 
@@ -27,7 +32,7 @@ class VGGTGeometryBackend:
         self.mode = mode
         self.depth_interpolation = depth_interpolation
         self.weights_info = weights_info
-        self._cache = None
+        self._cache: tuple[EncodedFrames, PreprocessInfo] | None = None  # the list's tokens, for its tracks
 
     @classmethod
     def from_weights(cls, source: str, device: str = "cpu", config=None) -> "VGGTGeometryBackend":

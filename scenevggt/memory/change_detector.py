@@ -18,12 +18,12 @@ associated -> c -= eta (per such frame, or once per block); c at 0 -> REMOVED.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
-from data_schemas.records import CameraIntrinsics, ChangeEvent
+from data_schemas.records import CameraIntrinsics, ChangeEvent, vec3
 
 from .memory_object import RECENT, REMOVED, RETAINED, MemoryObject
 from .object_memory import ObjectMemory
@@ -72,6 +72,8 @@ class DecayRules:
 
 def _class_mask(view: FrameView, class_name: str, radius_px: int, cache: dict) -> np.ndarray | None:
     """Pixels within `radius_px` of a mask of this class in this view (cached per view, class and radius)."""
+    if view.labels is None or view.label_classes is None:
+        return None  # a view without masks covers nothing
     key = (view.timestamp_ns, id(view.labels), class_name, radius_px)
     if key not in cache:
         same = np.array([False] + [c == class_name for c in view.label_classes])  # label 0 = background
@@ -90,7 +92,7 @@ def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.n
                       radius_px: int = 0, cache: dict | None = None) -> bool:
     """A same-class mask (even an untracked one) covers enough of the object's visible projection, up to
     `radius_px` (the projection's uncertainty under pose error)."""
-    if view.labels is None or view.label_classes is None or len(u) == 0:
+    if len(u) == 0:
         return False
     img = _class_mask(view, obj.class_name, radius_px, {} if cache is None else cache)
     if img is None:
@@ -104,11 +106,11 @@ class BlockCheck:
 
     misses: int = 0  # frames where it should have been seen and was not (capped at 1 per block if so configured)
     in_view: bool = False  # projected into at least one camera
-    seen_untracked_ns: list[int] | None = None  # frames where an untracked same-class mask covered it
+    seen_untracked_ns: list[int] = field(default_factory=list)  # frames where an untracked same-class mask covered it
 
 
 def check_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules, cache: dict | None = None) -> BlockCheck:
-    out = BlockCheck(seen_untracked_ns=[])
+    out = BlockCheck()
     cache = {} if cache is None else cache
     for view in views:
         vis = object_visibility(obj.points, view.T_world_camera, view.intrinsics, view.depth,
@@ -146,7 +148,7 @@ def update_unobserved(memory: ObjectMemory, observed: set[int], views: list[Fram
             continue
         was = obj.state
         check = check_block(obj, views, rules, cache)
-        pos = tuple(float(x) for x in obj.position)
+        pos = vec3(obj.position)
         if check.seen_untracked_ns:
             obj.state, obj.confidence = RECENT, 1.0
             obj.last_seen_ns = max(obj.last_seen_ns, max(check.seen_untracked_ns))
@@ -186,6 +188,6 @@ def pair_moved(memory: ObjectMemory, rules: DecayRules, now_ns: int) -> list[Cha
         if best is not None:
             old.moved_to, best.moved_from = best.object_id, old.object_id
             events.append(ChangeEvent(now_ns, old.object_id, old.class_name, "moved",
-                                      tuple(float(x) for x in best.position),
+                                      vec3(best.position),
                                       f"now object {best.object_id}, {best_d:.2f} m from where it was"))
     return events

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import resource
 import time
+from typing import Any
 
 import numpy as np
 
@@ -115,7 +116,7 @@ class SceneVGGTPipeline:
                            T_world_camera_smoothed=geometry.T_world_camera_smoothed[k + i].copy(),
                            instance_ids=instance_ids[i] if i < len(instance_ids) else None)
                  for i, f in enumerate(block)]
-        diagnostics = {f"geometry.{name}": float(v) for name, v in stage.timings.items()}
+        diagnostics: dict[str, Any] = {f"geometry.{name}": float(v) for name, v in stage.timings.items()}
         diagnostics.update({
             "geometry.total_s": t_geometry - t_start,
             "map.update_s": t_map - t_geometry,

@@ -33,8 +33,11 @@ def grid_query_points(masks: list[InstanceMask], step: int, min_points: int,
                 pts = _grid_in_mask(m.mask, fine)
             if len(pts) == 0:
                 ys, xs = np.nonzero(m.mask)
-                pick = np.linspace(0, len(xs) - 1, min(len(xs), max(min_points, 1))).astype(int) if len(xs) else []
-                pts = np.stack([xs[pick], ys[pick]], axis=1) if len(xs) else np.zeros((0, 2), int)
+                if len(xs):
+                    pick = np.linspace(0, len(xs) - 1, min(len(xs), max(min_points, 1))).astype(int)
+                    pts = np.stack([xs[pick], ys[pick]], axis=1)
+                else:
+                    pts = np.zeros((0, 2), int)
         per_mask.append(pts)
     total = sum(len(p) for p in per_mask)
     if total > max_points > 0:

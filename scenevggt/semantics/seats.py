@@ -14,10 +14,11 @@ points lie within `contact_m` of the occupant's points. A seat not observed with
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
-from data_schemas.records import SeatAnswer
+from data_schemas.records import SeatAnswer, vec3
 from scenevggt.memory.memory_object import REMOVED, MemoryObject
 
 from .ego import distance_and_bearing
@@ -99,7 +100,7 @@ def _near(a: np.ndarray, b: np.ndarray, slack_m: float = 0.3) -> bool:
 
 
 def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray, now_ns: int,
-                 rule: SeatRule, untracked_occupants: list[np.ndarray] = ()) -> list[SeatAnswer]:
+                 rule: SeatRule, untracked_occupants: Sequence[np.ndarray] = ()) -> list[SeatAnswer]:
     """Every remembered seat with free / occupied / unknown, distance and bearing from the user; nearest first.
 
     Occupants are the remembered person / bag objects (not REMOVED, confidence above
@@ -116,7 +117,7 @@ def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray
         status = "occupied" if occ and recent else ("free" if recent else "unknown")
         pos = seat.position
         dist, bearing = distance_and_bearing(T_user, pos)
-        answers.append(SeatAnswer(seat.object_id, seat.class_name, status, tuple(float(x) for x in pos), dist,
+        answers.append(SeatAnswer(seat.object_id, seat.class_name, status, vec3(pos), dist,
                                   bearing, sorted(set(occ))))
     answers.sort(key=lambda a: (a.distance_m, a.seat_id))
     return answers

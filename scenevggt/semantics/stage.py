@@ -11,10 +11,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Sequence
 
 import numpy as np
 
-from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
+from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer, vec3
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
@@ -56,6 +57,11 @@ class _Lifted:
     whole: bool = True  # seen at least once not cut by the image border (or too big to fit anyway)
 
 
+def _seen_in(lifted: _Lifted | None, block_ts: set[int]) -> bool:
+    """The tracklet has 3-D points from at least one of this block's own frames (not only its keyframes)."""
+    return lifted is not None and any(ts in block_ts for ts in lifted.frame_ts)
+
+
 def _missed(obj: MemoryObject) -> bool:
     """The memory has evidence the object is not where it was: removed, or missed since last seen."""
     return obj.state == REMOVED or obj.confidence < 1.0
@@ -90,13 +96,14 @@ class SemanticStage:
     # ------------------------------------------------------------------ public
     def process(self, block: BlockGeometry) -> SemanticResult:
         block_frames = block.block_frames
-        if self.segmenter is None:
+        segmenter = self.segmenter
+        if segmenter is None:
             return SemanticResult([None] * len(block_frames))
         timings: dict[str, float] = {}
         t_all = time.perf_counter()
 
         t0 = time.perf_counter()
-        masks = self._segment_list(block)
+        masks = self._segment_list(block, segmenter)
         timings["semantics.segment_s"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
@@ -129,8 +136,8 @@ class SemanticStage:
         now_ns = block_frames[-1].timestamp_ns if block_frames else block.frames[-1].timestamp_ns
         views = self._views(block, masks, tracking)
         block_ts = self._block_ts(block)
-        observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets if ids[t.index] and lifted[t.index] is not None
-                    and any(ts in block_ts for ts in lifted[t.index].frame_ts)}
+        observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets
+                    if ids[t.index] and _seen_in(lifted[t.index], block_ts)}
         events += update_unobserved(self.memory, observed, views, self._block_rules(block), now_ns)
         events += pair_moved(self.memory, self._decay, now_ns)
         timings["semantics.memory_s"] = time.perf_counter() - t0
@@ -161,14 +168,14 @@ class SemanticStage:
         return up / np.linalg.norm(up)
 
     # ------------------------------------------------------------------ steps
-    def _segment_list(self, block: BlockGeometry) -> list[list[InstanceMask]]:
+    def _segment_list(self, block: BlockGeometry, segmenter: Segmenter) -> list[list[InstanceMask]]:
         out = []
         for frame in block.frames:
             cached = self._cache.get(frame.timestamp_ns)
             if cached is not None:
                 out.append(cached.masks)
                 continue
-            raw = self.segmenter.segment(frame)
+            raw = segmenter.segment(frame)
             out.append(erode_masks(raw, self.config.erosion_px, self.config.min_mask_pixels))
         return out
 
@@ -212,21 +219,21 @@ class SemanticStage:
         first = self._cache.get(block.frames[0].timestamp_ns)
         block_ts = self._block_ts(block)
         claimed: set[int] = set()
-        fresh: list[int] = []
+        fresh: list[tuple[int, _Lifted]] = []  # tracklets with no carried-over id, and their points
         for t in tracking.tracklets:
             prior = self.memory.resolve(first.ids[t.index]) if first is not None else 0
+            lf = lifted[t.index]
             if prior and prior in self.memory.objects and prior not in claimed:
                 ids[t.index] = prior
                 claimed.add(prior)
             else:
                 ids[t.index] = 0
-                if lifted[t.index] is not None:
-                    fresh.append(t.index)
+                if lf is not None:
+                    fresh.append((t.index, lf))
         # re-identification of the new tracklets against the memory (class-consistent, one-to-one)
         q = self.config.box_quantile
         cands, targets = [], []
-        for i in fresh:
-            lf = lifted[i]
+        for i, lf in fresh:
             lo, hi = robust_box(lf.points, q)
             cands.append(ReidCandidate(tracking.tracklets[i].class_name, lf.medians, lo, hi))
         for obj in self.memory.live():
@@ -235,8 +242,7 @@ class SemanticStage:
             lo, hi = obj.box(q)
             targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi, _missed(obj)))
         matches = assign_reid(cands, targets, self._reid) if cands and targets else [None] * len(cands)
-        for i, match in zip(fresh, matches):
-            lf = lifted[i]
+        for (i, lf), match in zip(fresh, matches):
             seen_block = [ts for ts in lf.frame_ts if ts in block_ts]
             first_ts = min(lf.frame_ts)
             if match is not None:
@@ -259,20 +265,22 @@ class SemanticStage:
                 ids[i] = obj.object_id
                 claimed.add(obj.object_id)
                 events.append(ChangeEvent(first_ts, obj.object_id, obj.class_name, "appeared",
-                                          tuple(float(x) for x in obj.position), ""))
+                                          vec3(obj.position), ""))
+        fresh_index = {i for i, _ in fresh}
         for t in tracking.tracklets:  # carried-over ids: add this block's observations
             oid = ids[t.index]
-            if oid and t.index not in fresh and lifted[t.index] is not None:
+            lf = lifted[t.index]
+            if oid and t.index not in fresh_index and lf is not None:
                 obj = self.memory.objects[oid]
-                seen_block = [ts for ts in lifted[t.index].frame_ts if ts in block_ts]
+                seen_block = [ts for ts in lf.frame_ts if ts in block_ts]
                 if seen_block:
                     if obj.state in (RETAINED, REMOVED):
                         events.append(ChangeEvent(min(seen_block), oid, obj.class_name, "reappeared", None,
                                                   "tracked again"))
-                    self._observe(obj, lifted[t.index], block, block_ts, seen_block)
+                    self._observe(obj, lf, block, block_ts, seen_block)
         for e in events:
             if e.position is None:
-                e.position = tuple(float(x) for x in self.memory.objects[e.object_id].position)
+                e.position = vec3(self.memory.objects[e.object_id].position)
         return ids, events
 
     def _defer(self, class_name: str, lf: _Lifted, claimed: set[int]) -> bool:
@@ -328,7 +336,7 @@ class SemanticStage:
             self.memory.merge(keep, drop, block.block_index)
             obj = self.memory.objects[keep]
             events.append(ChangeEvent(block.block_frames[-1].timestamp_ns if block.block_frames else 0, keep,
-                                      obj.class_name, "reappeared", tuple(float(x) for x in obj.position),
+                                      obj.class_name, "reappeared", vec3(obj.position),
                                       f"object {drop} was the same object: merged"))
         return events
 
@@ -372,7 +380,7 @@ class SemanticStage:
 
     def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
         start = block.num_keyframes
-        frames = range(start, len(block.frames))
+        frames: Sequence[int] = range(start, len(block.frames))
         if self.config.visibility_frames == "last":
             frames = [len(block.frames) - 1]
         return [FrameView(block.frames[s].timestamp_ns, block.T_world_camera_raw[s], block.intrinsics[s],
@@ -405,7 +413,6 @@ class SemanticStage:
             if obj.state != REMOVED:
                 dist, bearing = distance_and_bearing(T_user, obj.position)
             out.append(ObjectState(obj.object_id, obj.class_name, obj.state, float(obj.confidence),
-                                   tuple(float(x) for x in obj.position), tuple(float(x) for x in lo),
-                                   tuple(float(x) for x in hi), int(obj.first_seen_ns), int(obj.last_seen_ns),
+                                   vec3(obj.position), vec3(lo), vec3(hi), int(obj.first_seen_ns), int(obj.last_seen_ns),
                                    dist, bearing))
         return out

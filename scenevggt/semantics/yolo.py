@@ -8,6 +8,7 @@ Ultralytics download it when online.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -50,7 +51,7 @@ class YoloSegmenter:
 
     def segment(self, frame: Frame) -> list[InstanceMask]:
         bgr = np.ascontiguousarray(frame.rgb[..., ::-1])  # Ultralytics treats arrays as BGR
-        kwargs = dict(conf=self.config.yolo_conf, iou=self.config.yolo_iou, imgsz=self.config.yolo_imgsz,
+        kwargs: dict[str, Any] = dict(conf=self.config.yolo_conf, iou=self.config.yolo_iou, imgsz=self.config.yolo_imgsz,
                       half=self.config.yolo_half, verbose=False, retina_masks=False)
         if self.config.yolo_device is not None:
             kwargs["device"] = self.config.yolo_device
