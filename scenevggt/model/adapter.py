@@ -114,7 +114,7 @@ def to_prediction(outputs: Mapping[str, torch.Tensor | np.ndarray],
     depth = depth[batch_index] if depth.dim() == 5 else depth
     conf = _as_tensor(outputs["depth_conf"])
     conf = conf[batch_index] if conf.dim() == 4 else conf
-    model_hw = tuple(depth.shape[1:3])
+    model_hw = (int(depth.shape[1]), int(depth.shape[2]))
     if model_hw != tuple(info.model_hw):
         raise ModelError(f"outputs are {model_hw} but preprocessing produced {info.model_hw}")
 

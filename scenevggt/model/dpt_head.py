@@ -46,6 +46,18 @@ def add_uv_embedding(x: torch.Tensor, img_w: int, img_h: int, ratio: float = 0.1
     return x + emb.permute(2, 0, 1)[None].expand(n, -1, -1, -1)
 
 
+class _Scratch(nn.Module):
+    """The checkpoint's `scratch` block (its attribute names are the state-dict keys): a 3x3 conv per level
+    (`layer1_rn` .. `layer4_rn`, set by name), the fusion blocks and the output convs."""
+
+    refinenet1: FusionBlock
+    refinenet2: FusionBlock
+    refinenet3: FusionBlock
+    refinenet4: FusionBlock
+    output_conv1: nn.Conv2d
+    output_conv2: nn.Sequential  # only without feature_only
+
+
 class DPTHead(nn.Module):
     def __init__(self, dim_in: int, patch_size: int = 14, output_dim: int = 4, activation: str = "inv_log",
                  features: int = 256, out_channels: Sequence[int] = (256, 512, 1024, 1024),
@@ -67,7 +79,7 @@ class DPTHead(nn.Module):
             nn.Identity(),
             nn.Conv2d(oc[3], oc[3], kernel_size=3, stride=2, padding=1),
         ])
-        self.scratch = nn.Module()
+        self.scratch = _Scratch()
         for i, c in enumerate(oc, start=1):
             setattr(self.scratch, f"layer{i}_rn", nn.Conv2d(c, features, kernel_size=3, padding=1, bias=False))
         self.scratch.refinenet1 = FusionBlock(features)
@@ -90,8 +102,8 @@ class DPTHead(nn.Module):
 
         Returns features [B,S,C,h,w] (feature_only) or (values [B,S,H,W,D], conf [B,S,H,W]).
         """
-        tokens = [layer_outputs[i] for i in self.layers]
-        if any(t is None for t in tokens):
+        tokens = [t for t in (layer_outputs[i] for i in self.layers) if t is not None]
+        if len(tokens) != len(self.layers):
             raise ValueError(f"DPT head needs aggregator layers {self.layers}, some were not kept")
         frames = tokens[0].shape[1]
         step = frames if not frames_chunk_size or frames_chunk_size >= frames else frames_chunk_size

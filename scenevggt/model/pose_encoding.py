@@ -8,6 +8,8 @@ first input frame's camera. Intrinsics come from the FoV with the principal poin
 
 from __future__ import annotations
 
+from typing import Literal, overload
+
 import torch
 import torch.nn.functional as F
 
@@ -50,6 +52,17 @@ def mat_to_quat(m: torch.Tensor) -> torch.Tensor:
     wxyz = cand[best, :].reshape(batch + (4,))
     xyzw = wxyz[..., [1, 2, 3, 0]]
     return torch.where(xyzw[..., 3:4] < 0, -xyzw, xyzw)
+
+
+@overload
+def pose_encoding_to_extri_intri(pose_enc: torch.Tensor, image_size_hw: tuple[int, int] | None = None,
+                                 build_intrinsics: Literal[True] = True) -> tuple[torch.Tensor, torch.Tensor]: ...
+@overload
+def pose_encoding_to_extri_intri(pose_enc: torch.Tensor, image_size_hw: tuple[int, int] | None = None, *,
+                                 build_intrinsics: Literal[False]) -> tuple[torch.Tensor, None]: ...
+@overload
+def pose_encoding_to_extri_intri(pose_enc: torch.Tensor, image_size_hw: tuple[int, int] | None = None,
+                                 build_intrinsics: bool = True) -> tuple[torch.Tensor, torch.Tensor | None]: ...
 
 
 def pose_encoding_to_extri_intri(pose_enc: torch.Tensor, image_size_hw: tuple[int, int] | None = None,

@@ -152,7 +152,8 @@ def preprocess_images(images: Sequence[np.ndarray], mode: str = "crop") -> tuple
             pad_top, pad_left = (TARGET_SIZE - t.shape[1]) // 2, (TARGET_SIZE - t.shape[2]) // 2
             t = _pad_white(t, TARGET_SIZE, TARGET_SIZE)
         tensors.append(t)
-        infos.append(PreprocessInfo((h, w), (new_h, new_w), crop_top, pad_top, pad_left, tuple(t.shape[1:])))
+        infos.append(PreprocessInfo((h, w), (new_h, new_w), crop_top, pad_top, pad_left,
+                                    (int(t.shape[1]), int(t.shape[2]))))
     max_h = max(t.shape[1] for t in tensors)
     max_w = max(t.shape[2] for t in tensors)
     if any(t.shape[1:] != (max_h, max_w) for t in tensors):

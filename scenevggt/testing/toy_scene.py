@@ -45,11 +45,12 @@ class ToyRoom:
     def render(self, T_world_camera: np.ndarray, size: tuple[int, int] | None = None):
         """rgb uint8 HxWx3 and depth float32 HxW (metres along the optical axis) for one camera pose."""
         import open3d as o3d
+        import open3d.core as o3c
 
         K = self.intrinsics if size is None else self.intrinsics.scaled(*size)
         extrinsic = np.linalg.inv(T_world_camera)
         rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
-            o3d.core.Tensor(K.K, o3d.core.float64), o3d.core.Tensor(extrinsic, o3d.core.float64), K.width, K.height)
+            o3c.Tensor(K.K, o3c.float64), o3c.Tensor(extrinsic, o3c.float64), K.width, K.height)
         hit = self.scene.cast_rays(rays)
         r = rays.numpy()
         t = hit["t_hit"].numpy()
