@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import zlib
 from types import ModuleType
+from typing import Any, Callable
 
 
 class _ZlibWithFastCrc:
     """`zlib` as an mcap module sees it, with a faster `crc32`."""
 
-    def __init__(self, crc32) -> None:
+    def __init__(self, crc32: Callable[..., int]) -> None:
         self.crc32 = crc32
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> Any:
         return getattr(zlib, name)
 
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 import os
 from bisect import bisect_right
 from collections import OrderedDict
-from typing import Iterator, Sequence, TypeVar
+from pathlib import Path
+from typing import Any, Iterator, Sequence, TypeVar
 
 import cv2
 import numpy as np
@@ -21,7 +22,7 @@ from .association import associate, nearest_within
 from .errors import ContractError
 from .json_messages import decode_instance_classes
 from .messages import (decode_calibration, decode_confidence, decode_depth, decode_instance_image, decode_pose)
-from .reader import McapFile
+from .reader import DecodedMessage, McapFile
 from .records import CameraIntrinsics, Frame
 
 DEFAULT_DEPTH_MAX_DT_NS = 20_000_000
@@ -39,8 +40,10 @@ _RAW_COLOR = {"rgb8": (3, None), "bgr8": (3, cv2.COLOR_BGR2RGB), "rgba8": (4, cv
               "bgra8": (4, cv2.COLOR_BGRA2RGB), "mono8": (1, cv2.COLOR_GRAY2RGB), "8UC3": (3, None)}
 
 
-def decode_color_message(msg, where: str) -> np.ndarray:
-    """uint8 RGB from the contract's CompressedImage, or from a RawImage another writer may have used."""
+def decode_color_message(msg: Any, where: str) -> np.ndarray:
+    """uint8 RGB from the contract's CompressedImage, or from a RawImage another writer may have used.
+
+    Told apart by their fields, not their class: a file's own schema may have built the message class."""
     if not hasattr(msg, "encoding"):
         return decode_color(msg.data, where)
     if msg.encoding not in _RAW_COLOR:
@@ -62,7 +65,7 @@ def decode_color_message(msg, where: str) -> np.ndarray:
 _ACCEPTED_SCHEMAS = {T.COLOR_IMAGE: ("foxglove.CompressedImage", "foxglove.RawImage")}
 
 
-def _check_channel_type(path, topic: str, schema_name: str, message_encoding: str) -> None:
+def _check_channel_type(path: Path, topic: str, schema_name: str, message_encoding: str) -> None:
     """A channel of the right name but another type (JSON colour, a PointCloud on the depth topic) is refused
     by name before its first message is decoded, instead of failing deep in the decoder."""
     spec = T.spec_for(topic)
@@ -221,7 +224,7 @@ class FrameSource:
             yield self._frame(index, c, parts)
             index += 1
 
-    def _take(self, msg, pending: "OrderedDict[int, dict]", need_depth: dict[int, int],
+    def _take(self, msg: DecodedMessage, pending: "OrderedDict[int, dict]", need_depth: dict[int, int],
               need_gt: dict[int, list[int]]) -> None:
         """File one decoded message under the colour frame(s) waiting for it."""
         t = msg.log_time_ns

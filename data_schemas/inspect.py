@@ -108,9 +108,10 @@ def inspect_mcap(path: str | os.PathLike) -> InspectReport:
         warnings.append(f"messages are not written in log-time order across channels ({scan.file_order_backwards} "
                         f"steps back); strict validators report NON_MONOTONIC_LOG_TIME")
 
-    if f.has_summary and f.summary.statistics is not None:
-        counts = f.summary.statistics.channel_message_counts
-        for cid, channel in f.summary.channels.items():
+    summary = f.summary
+    if summary is not None and summary.statistics is not None:
+        counts = summary.statistics.channel_message_counts
+        for cid, channel in summary.channels.items():
             seen = topics[channel.topic].count if channel.topic in topics else 0
             if counts.get(cid, seen) != seen and not scan.error:
                 warnings.append(f"{channel.topic}: statistics say {counts[cid]} messages, the file holds {seen}")

@@ -7,8 +7,10 @@ Instance-id images are `mono16` (ids, not depth).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
@@ -18,6 +20,7 @@ from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+from google.protobuf.message import Message
 
 from .errors import ContractError
 from .records import CameraIntrinsics
@@ -29,7 +32,7 @@ INSTANCE_ENCODING = "mono16"
 CONFIDENCE_ENCODING = "mono8"
 
 
-def stamp_ns(msg) -> int:
+def stamp_ns(msg: Any) -> int:  # any message with a `timestamp` field
     return msg.timestamp.seconds * 1_000_000_000 + msg.timestamp.nanos
 
 
@@ -78,7 +81,12 @@ def _varint(value: int) -> bytes:
     return bytes(out)
 
 
-def serialized_with_bytes_field(message, field: str, payload) -> bytes:
+def _is_repeated(fd: Any) -> bool:
+    """Newer protobuf has `FieldDescriptor.is_repeated`, older only its label (Any: the stubs know the new one)."""
+    return fd.is_repeated if hasattr(fd, "is_repeated") else fd.label == fd.LABEL_REPEATED
+
+
+def serialized_with_bytes_field(message: Message, field: str, payload: Any) -> bytes:  # payload: any buffer
     """`message.SerializeToString(deterministic=True)` with the (unset) bytes `field` = `payload`, copying the
     payload once instead of three times (into bytes, into the message, out of it): those copies hold the GIL
     and were a large part of a converter's serial time. Deterministic serialization writes fields in
@@ -88,8 +96,7 @@ def serialized_with_bytes_field(message, field: str, payload) -> bytes:
     low, high = cls(), cls()
     for fd, value in message.ListFields():
         target = low if fd.number < number else high
-        repeated = fd.is_repeated if hasattr(fd, "is_repeated") else fd.label == fd.LABEL_REPEATED
-        if repeated:
+        if _is_repeated(fd):
             getattr(target, fd.name).extend(value)
         elif fd.message_type is not None:
             getattr(target, fd.name).CopyFrom(value)
@@ -124,7 +131,7 @@ def depth_image_millimetres(timestamp_ns: int, frame_id: str, depth_mm: np.ndarr
     return raw_image(timestamp_ns, frame_id, np.asarray(depth_mm, dtype=np.uint16), DEPTH_MILLIMETRES)
 
 
-def _raw_array(msg: RawImage, dtype) -> np.ndarray:
+def _raw_array(msg: RawImage, dtype: npt.DTypeLike) -> np.ndarray:
     dt = np.dtype(dtype).newbyteorder("<")
     row = msg.width * dt.itemsize
     if msg.step < row or len(msg.data) < msg.step * msg.height:

@@ -13,7 +13,8 @@ import mcap.stream_reader as _mcap_stream_reader
 import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import NonSeekingReader, make_reader
-from mcap.records import Channel, ChunkIndex, MessageIndex, Schema
+from mcap.summary import Summary
+from mcap.records import Channel, ChunkIndex, Header, MessageIndex, Schema
 from mcap.stream_reader import StreamReader
 
 from .errors import ContractError, McapFormatError
@@ -151,11 +152,11 @@ class McapFile:
         return self._summary is not None
 
     @property
-    def summary(self):
+    def summary(self) -> Summary | None:
         """The library's `Summary` (schemas, channels, statistics, indexes), or None."""
         return self._summary
 
-    def header(self):
+    def header(self) -> Header:
         """The Header record (profile, library)."""
         try:
             with open(self.path, "rb") as f:

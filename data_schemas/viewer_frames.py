@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
 
 from . import topics as T
@@ -127,7 +128,7 @@ class MapAccumulator:
     def unpublished(self) -> bool:
         return self.blocks != self.published_at_block
 
-    def message(self, timestamp_ns: int):
+    def message(self, timestamp_ns: int) -> PointCloud:
         self.published_at_block = self.blocks
         return point_cloud(int(timestamp_ns), T.WORLD_FRAME, self.points, self.colors)
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
 from typing import Any
 
 from google.protobuf.message import Message
@@ -75,11 +77,11 @@ class McapWriter:
         self._first_time: int | None = None
 
     @property
-    def path(self):
+    def path(self) -> Path:
         return self._out.target
 
     @property
-    def tmp_path(self):
+    def tmp_path(self) -> Path:
         return self._out.tmp_path
 
     def _schema_id(self, name: str, encoding: str, pb_class: type[Message] | None) -> int:
@@ -166,7 +168,8 @@ class McapWriter:
     def __enter__(self) -> "McapWriter":
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         if exc_type is None:
             self.close()
         else:

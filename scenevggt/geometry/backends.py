@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from scenevggt.errors import ConfigError
 
 from .backend import GeometryBackend
 from .config import GeometryConfig
 
+if TYPE_CHECKING:  # torch is imported only when a VGGT is built
+    from scenevggt.model.vggt import VGGT
 
-def build_backend(config: GeometryConfig, device: str, model=None) -> GeometryBackend:
+
+def build_backend(config: GeometryConfig, device: str, model: VGGT | None = None) -> GeometryBackend:
     """`rgbd` or `vggt` per config.backend on `device`; `model` injects a ready VGGT (tests, benchmarks)."""
     name = config.backend
     if name == "rgbd":

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import contextlib
+from typing import Iterator
 
 
 @contextlib.contextmanager
-def open3d_single_thread():
+def open3d_single_thread() -> Iterator[None]:
     """Limit Open3D to one thread for the duration (odometry, voxel means), then lift the limit again."""
     import open3d as o3d
 

@@ -14,7 +14,8 @@ from scenevggt.block_types import TrackResult
 FB_MAX_PX = 1.0
 
 
-def predict_tracks(query: np.ndarray, depth0: np.ndarray, K: list[np.ndarray], T_list_camera: np.ndarray):
+def predict_tracks(query: np.ndarray, depth0: np.ndarray, K: list[np.ndarray],
+                   T_list_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Reprojected positions [S,N,2] and depths [S,N] of frame-0 pixels (NaN where frame 0 has no depth)."""
     S, N = len(T_list_camera), len(query)
     h, w = depth0.shape

@@ -7,6 +7,8 @@ scaled depth of the shared keyframes, which chains one scale through the whole s
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import numpy as np
 
 
@@ -39,7 +41,8 @@ def sensor_mask(sensor_depth: np.ndarray, near: float, far: float) -> np.ndarray
     return np.isfinite(d) & (d >= near) & (d <= far)
 
 
-def list_scale(model_depths, reference_depths, masks) -> tuple[float, np.ndarray]:
+def list_scale(model_depths: np.ndarray | Sequence[np.ndarray], reference_depths: np.ndarray | Sequence[np.ndarray],
+               masks: np.ndarray | Sequence[np.ndarray]) -> tuple[float, np.ndarray]:
     """Median of the per-frame scales (frames without a usable mask are skipped). Returns (s, s_j)."""
     per_frame = np.array([frame_scale(d, r, m) for d, r, m in zip(model_depths, reference_depths, masks)])
     good = per_frame[np.isfinite(per_frame) & (per_frame > 0)]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_schemas.records import Frame
-from scenevggt.block_types import BlockGeometry
+from scenevggt.block_types import BlockGeometry, ListPrediction
 
 from .alignment import apply_delta, reference_delta, robust_delta, scale_extrinsics
 from .backend import GeometryBackend
@@ -53,7 +53,7 @@ class GeometryStream:
         self.memory: list[Keyframe] = []
         self.last_scale = 1.0  # fallback when a list offers nothing to measure its scale on
 
-    def _scale(self, frames: list[Frame], pred, masks: list[np.ndarray]) -> tuple[float, str]:
+    def _scale(self, frames: list[Frame], pred: ListPrediction, masks: list[np.ndarray]) -> tuple[float, str]:
         cfg = self.config
         source = cfg.scale_source
         if source == "none" or (source == "auto" and pred.metric):

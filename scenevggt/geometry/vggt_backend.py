@@ -8,7 +8,8 @@ query points only exist after segmentation), then they are released: memory stay
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from contextlib import AbstractContextManager
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -17,16 +18,20 @@ from scenevggt.errors import ModelError
 from scenevggt.block_types import ListPrediction, TrackResult
 
 if TYPE_CHECKING:  # the model (torch) is imported when a backend is built, not with this module
+    import torch
+
+    from scenevggt.model.config import VGGTConfig
     from scenevggt.model.preprocess import PreprocessInfo
-    from scenevggt.model.vggt import EncodedFrames
+    from scenevggt.model.vggt import VGGT, EncodedFrames
+    from scenevggt.model.weights import WeightsInfo
 
 
 
 class VGGTGeometryBackend:
     name = "vggt"
 
-    def __init__(self, model, precision: str = "auto", mode: str = "crop", depth_interpolation: str = "nearest",
-                 weights_info=None) -> None:
+    def __init__(self, model: VGGT, precision: str = "auto", mode: str = "crop", depth_interpolation: str = "nearest",
+                 weights_info: WeightsInfo | None = None) -> None:
         self.model = model.eval()
         self.precision = precision
         self.mode = mode
@@ -35,16 +40,16 @@ class VGGTGeometryBackend:
         self._cache: tuple[EncodedFrames, PreprocessInfo] | None = None  # the list's tokens, for its tracks
 
     @classmethod
-    def from_weights(cls, source: str, device: str = "cpu", config=None) -> "VGGTGeometryBackend":
+    def from_weights(cls, source: str, device: str = "cpu", config: VGGTConfig | None = None) -> "VGGTGeometryBackend":
         from scenevggt.model.weights import load_vggt
 
         model, info = load_vggt(source, config, device=device)
         return cls(model, weights_info=info)
 
-    def _device(self):
+    def _device(self) -> torch.device:
         return next(self.model.parameters()).device
 
-    def _autocast(self):
+    def _autocast(self) -> AbstractContextManager[Any]:
         from scenevggt.model.inference import inference_autocast
 
         return inference_autocast(self._device(), self.precision)
@@ -105,7 +110,7 @@ class VGGTGeometryBackend:
         self._cache = None
 
 
-def build_vggt_backend(weights: str | None, device: str, model=None) -> VGGTGeometryBackend:
+def build_vggt_backend(weights: str | None, device: str, model: VGGT | None = None) -> VGGTGeometryBackend:
     if model is not None:
         return VGGTGeometryBackend(model)
     if not weights:

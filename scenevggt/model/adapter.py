@@ -41,7 +41,7 @@ class VGGTPrediction:
         return tuple(self.depth.shape[1:])
 
 
-def _as_tensor(x) -> torch.Tensor:
+def _as_tensor(x: torch.Tensor | np.ndarray) -> torch.Tensor:
     return x if isinstance(x, torch.Tensor) else torch.as_tensor(np.asarray(x))
 
 

@@ -97,7 +97,7 @@ class DPTHead(nn.Module):
             )
 
     def forward(self, layer_outputs: Sequence[torch.Tensor | None], images_hw: tuple[int, int], patch_start_idx: int,
-                frames_chunk_size: int | None = 8):
+                frames_chunk_size: int | None = 8) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
         """layer_outputs: aggregator outputs [B,S,P,2C] (at least this head's layers).
 
         Returns features [B,S,C,h,w] (feature_only) or (values [B,S,H,W,D], conf [B,S,H,W]).
@@ -107,15 +107,29 @@ class DPTHead(nn.Module):
             raise ValueError(f"DPT head needs aggregator layers {self.layers}, some were not kept")
         frames = tokens[0].shape[1]
         step = frames if not frames_chunk_size or frames_chunk_size >= frames else frames_chunk_size
-        parts = [self._run([t[:, a:a + step] for t in tokens], images_hw, patch_start_idx)
-                 for a in range(0, frames, step)]
+        chunks = [[t[:, a:a + step] for t in tokens] for a in range(0, frames, step)]
+        if self.feature_only:
+            features = [self._features(chunk, images_hw, patch_start_idx) for chunk in chunks]
+            return features[0] if len(features) == 1 else torch.cat(features, dim=1)
+        parts = [self._dense(chunk, images_hw, patch_start_idx) for chunk in chunks]
         if len(parts) == 1:
             return parts[0]
-        if self.feature_only:
-            return torch.cat(parts, dim=1)
         return torch.cat([p[0] for p in parts], dim=1), torch.cat([p[1] for p in parts], dim=1)
 
-    def _run(self, tokens: list[torch.Tensor], images_hw: tuple[int, int], patch_start_idx: int):
+    def _features(self, tokens: list[torch.Tensor], images_hw: tuple[int, int], patch_start_idx: int) -> torch.Tensor:
+        b, s = tokens[0].shape[:2]
+        out = self._run(tokens, images_hw, patch_start_idx)
+        return out.reshape(b, s, *out.shape[1:])
+
+    def _dense(self, tokens: list[torch.Tensor], images_hw: tuple[int, int],
+               patch_start_idx: int) -> tuple[torch.Tensor, torch.Tensor]:
+        b, s = tokens[0].shape[:2]
+        values, conf = activate_dense(self.scratch.output_conv2(self._run(tokens, images_hw, patch_start_idx)),
+                                      self.activation)
+        return values.reshape(b, s, *values.shape[1:]), conf.reshape(b, s, *conf.shape[1:])
+
+    def _run(self, tokens: list[torch.Tensor], images_hw: tuple[int, int], patch_start_idx: int) -> torch.Tensor:
+        """The fused, upsampled features of B*S frames [B*S,C,h,w], before the output convs."""
         img_h, img_w = images_hw
         b, s = tokens[0].shape[:2]
         gh, gw = img_h // self.patch_size, img_w // self.patch_size
@@ -132,10 +146,7 @@ class DPTHead(nn.Module):
         out = resize_bilinear(out, size)
         if self.pos_embed:
             out = add_uv_embedding(out, img_w, img_h)
-        if self.feature_only:
-            return out.reshape(b, s, *out.shape[1:])
-        values, conf = activate_dense(self.scratch.output_conv2(out), self.activation)
-        return values.reshape(b, s, *values.shape[1:]), conf.reshape(b, s, *conf.shape[1:])
+        return out
 
     def _fuse(self, levels: list[torch.Tensor]) -> torch.Tensor:
         sc = self.scratch

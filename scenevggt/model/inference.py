@@ -7,6 +7,7 @@ depth and point heads always compute in fp32 (as upstream). CPU: fp32 unless ask
 from __future__ import annotations
 
 import contextlib
+from typing import Any
 
 import torch
 
@@ -31,7 +32,7 @@ def autocast_dtype(device: torch.device | str, precision: str = "auto") -> torch
     return _PRECISIONS[precision]
 
 
-def inference_autocast(device: torch.device | str, precision: str = "auto"):
+def inference_autocast(device: torch.device | str, precision: str = "auto") -> contextlib.AbstractContextManager[Any]:
     """The autocast context for `precision` on `device` (none for fp32): the one place it is chosen."""
     device = torch.device(device)
     dtype = autocast_dtype(device, precision)

@@ -22,6 +22,7 @@ class TrackHead(nn.Module):
         self.tracker = Tracker(latent_dim=features, hidden_size=hidden_size, stride=2)
 
     def forward(self, layer_outputs: Sequence[torch.Tensor | None], images_hw: tuple[int, int], patch_start_idx: int,
-                query_points: torch.Tensor, iters: int | None = None, frames_chunk_size: int | None = 8):
+                query_points: torch.Tensor, iters: int | None = None,
+                frames_chunk_size: int | None = 8) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor]:
         fmaps = self.feature_extractor(layer_outputs, images_hw, patch_start_idx, frames_chunk_size=frames_chunk_size)
         return self.tracker(query_points, fmaps, iters=self.iters if iters is None else iters)

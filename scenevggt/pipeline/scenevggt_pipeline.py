@@ -10,7 +10,7 @@ from __future__ import annotations
 import os
 import resource
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,11 +18,15 @@ from data_schemas.records import Frame
 from scenevggt.config import PipelineConfig
 from scenevggt.block_types import BlockGeometry, BlockResult, FramePose
 from scenevggt.errors import PipelineError
+from scenevggt.geometry.backend import GeometryBackend
 from scenevggt.geometry.backends import build_backend
 from scenevggt.geometry.stream import GeometryStream
 from scenevggt.geometry.unproject import unproject
 from scenevggt.geometry.voxel_map import VoxelMap
 from scenevggt.semantics.stage import SemanticStage
+
+if TYPE_CHECKING:  # torch is imported only when a VGGT is built
+    from scenevggt.model.vggt import VGGT
 
 
 def set_thread_counts(threads: int) -> None:
@@ -43,7 +47,8 @@ def _peak_rss_mb() -> float:
 
 
 class SceneVGGTPipeline:
-    def __init__(self, config: PipelineConfig, backend=None, model=None, semantic_stage=None) -> None:
+    def __init__(self, config: PipelineConfig, backend: GeometryBackend | None = None, model: VGGT | None = None,
+                 semantic_stage: SemanticStage | None = None) -> None:
         config.geometry.validate()  # TOML / --set values are assigned field by field, unchecked
         set_thread_counts(config.threads)
         if config.geometry.backend == "vggt" or model is not None:
@@ -105,10 +110,10 @@ class SceneVGGTPipeline:
         instance_ids: list[np.ndarray | None] = [None] * len(block)
         objects, events, seats, semantic_diag = [], [], [], {}
         if self.semantics is not None:
-            result = self.semantics.process(geometry)
-            instance_ids = list(result.instance_ids)
-            objects, events, seats = result.objects, result.events, result.seats
-            semantic_diag = dict(getattr(result, "diagnostics", {}) or {})
+            semantic = self.semantics.process(geometry)
+            instance_ids = list(semantic.instance_ids)
+            objects, events, seats = semantic.objects, semantic.events, semantic.seats
+            semantic_diag = dict(getattr(semantic, "diagnostics", {}) or {})
         t_semantics = time.perf_counter()
 
         poses = [FramePose(frame_index=f.index, timestamp_ns=f.timestamp_ns,

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 
-def _volumes(a_min, a_max, b_min, b_max) -> tuple[float, float, float]:
+def _volumes(a_min: np.ndarray, a_max: np.ndarray, b_min: np.ndarray, b_max: np.ndarray) -> tuple[float, float, float]:
     """(intersection, volume of a, volume of b) of two axis-aligned boxes; negative extents count as 0."""
     inter = np.clip(np.minimum(a_max, b_max) - np.maximum(a_min, b_min), 0, None)
     va = np.clip(np.asarray(a_max) - a_min, 0, None)

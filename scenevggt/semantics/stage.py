@@ -19,7 +19,7 @@ from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer, vec3
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
-from scenevggt.block_types import BlockGeometry
+from scenevggt.block_types import BlockGeometry, TrackResult
 from scenevggt.memory.robust_box import robust_box
 
 from .config import SemanticsConfig
@@ -47,6 +47,9 @@ class _CachedFrame:
 
     masks: list[InstanceMask]
     ids: list[int]
+
+
+_ListMasks = list[list[InstanceMask]]  # per list frame, its instance masks
 
 
 @dataclass
@@ -110,7 +113,7 @@ class SemanticStage:
         shape = block.frames[0].rgb.shape[:2]
         track_time = [0.0]
 
-        def timed_track(query):
+        def timed_track(query: np.ndarray) -> TrackResult:
             t = time.perf_counter()
             out = block.track(query)
             track_time[0] += time.perf_counter() - t
@@ -183,7 +186,7 @@ class SemanticStage:
     def _block_ts(block: BlockGeometry) -> set[int]:
         return {f.timestamp_ns for f in block.block_frames}
 
-    def _lift_tracklets(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[_Lifted | None]:
+    def _lift_tracklets(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[_Lifted | None]:
         """Points of each tracklet: block frames always; keyframes too for tracklets without a known id
         (they were never lifted under an id, and more views make re-identification surer)."""
         c = self.config
@@ -211,7 +214,7 @@ class SemanticStage:
             out.append(_Lifted(np.concatenate(pts), np.stack(meds).astype(np.float32), ts, whole) if pts else None)
         return out
 
-    def _assign_ids(self, block: BlockGeometry, masks, tracking: ListTracking,
+    def _assign_ids(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking,
                     lifted: list[_Lifted | None]) -> tuple[dict[int, int], list[ChangeEvent]]:
         """Global id per tracklet (by frame-0 mask index): carried over, re-identified, or new."""
         events: list[ChangeEvent] = []
@@ -347,7 +350,7 @@ class SemanticStage:
         self.memory.add_observation(obj, lf.points, lf.medians, max(seen_block), block.block_index)
         obj.note_observed(seen_block)
 
-    def _untracked_occupants(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[np.ndarray]:
+    def _untracked_occupants(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[np.ndarray]:
         """3D points of the latest frame's occupant-class masks that got no id (they still take a seat)."""
         s = len(block.frames) - 1
         if s < block.num_keyframes:
@@ -378,7 +381,7 @@ class SemanticStage:
         return replace(self._decay, pose_sigma_m=self.config.pose_sigma_m + dt,
                        pose_sigma_deg=self.config.pose_sigma_deg + dr)
 
-    def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
+    def _views(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[FrameView]:
         start = block.num_keyframes
         frames: Sequence[int] = range(start, len(block.frames))
         if self.config.visibility_frames == "last":
@@ -386,7 +389,7 @@ class SemanticStage:
         return [FrameView(block.frames[s].timestamp_ns, block.T_world_camera_raw[s], block.intrinsics[s],
                           block.depth[s], tracking.labels[s], [m.class_name for m in masks[s]]) for s in frames]
 
-    def _instance_images(self, block: BlockGeometry, masks, tracking: ListTracking,
+    def _instance_images(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking,
                          ids: dict[int, int]) -> list[np.ndarray | None]:
         out = []
         for s in range(block.num_keyframes, len(block.frames)):
@@ -397,7 +400,7 @@ class SemanticStage:
             out.append(lut[tracking.labels[s]])
         return out
 
-    def _remember_frames(self, block: BlockGeometry, masks, tracking: ListTracking, ids: dict[int, int]) -> None:
+    def _remember_frames(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking, ids: dict[int, int]) -> None:
         """Keep only this list's frames: the next list's keyframes are among them (bounded memory)."""
         cache = {}
         for s, frame in enumerate(block.frames):

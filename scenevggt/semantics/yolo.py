@@ -20,7 +20,7 @@ from .letterbox import unletterbox_masks
 from .masks import InstanceMask
 
 
-def _import_yolo():
+def _import_yolo() -> Any:  # ultralytics' YOLO class (the package is untyped)
     try:
         from ultralytics import YOLO
     except ImportError:
@@ -32,7 +32,7 @@ def _import_yolo():
 class YoloSegmenter:
     name = "yolo"
 
-    def __init__(self, config: SemanticsConfig, model=None) -> None:
+    def __init__(self, config: SemanticsConfig, model: Any = None) -> None:
         self.config = config
         if model is None:
             weights = config.yolo_weights
@@ -59,13 +59,13 @@ class YoloSegmenter:
         return masks_from_result(result, frame.rgb.shape[:2], self.names, self.classes)
 
 
-def _numpy(x) -> np.ndarray:
+def _numpy(x: Any) -> np.ndarray:
     if hasattr(x, "detach"):
         x = x.detach().float().cpu().numpy()
     return np.asarray(x)
 
 
-def masks_from_result(result, image_hw: tuple[int, int], names: dict[int, str],
+def masks_from_result(result: Any, image_hw: tuple[int, int], names: dict[int, str],
                       classes: set[str] | None = None) -> list[InstanceMask]:
     """Convert one Ultralytics `Results` (masks at network resolution) to masks at the image's resolution."""
     if result.masks is None or result.boxes is None:

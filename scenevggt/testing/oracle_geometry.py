@@ -8,14 +8,17 @@ with frame 0's depth and projecting it into every list frame; a point hidden beh
 
 from __future__ import annotations
 
+from typing import Callable, Sequence
+
 import numpy as np
 
-from data_schemas.records import Frame
+from data_schemas.records import CameraIntrinsics, Frame
 from scenevggt.block_types import BlockGeometry, TrackResult
 from scenevggt.geometry.sensor_depth import depth_at_colour
 
 
-def reprojection_tracker(depth: np.ndarray, poses: np.ndarray, intrinsics, occlusion_tol_m: float = 0.03):
+def reprojection_tracker(depth: np.ndarray, poses: np.ndarray, intrinsics: Sequence[CameraIntrinsics],
+                         occlusion_tol_m: float = 0.03) -> Callable[[np.ndarray], TrackResult]:
     """A `track(query_points)` callable over a list with known depth [S,H,W] and poses [S,4,4]."""
 
     def track(query: np.ndarray) -> TrackResult:

@@ -7,15 +7,21 @@ hashed lattice of colour cells (many corners for ORB, gradients for photometric 
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Iterator
+
 import numpy as np
+import numpy.typing as npt
 
 from data_schemas.records import CameraIntrinsics, Frame
+
+if TYPE_CHECKING:
+    import open3d as o3d
 
 FPS = 30
 EPOCH_NS = 1_000_000_000_000_000_000
 
 
-def _box_mesh(lo: np.ndarray, hi: np.ndarray):
+def _box_mesh(lo: np.ndarray, hi: np.ndarray) -> o3d.geometry.TriangleMesh:
     import open3d as o3d
 
     box = o3d.geometry.TriangleMesh.create_box(*(hi - lo))
@@ -42,7 +48,8 @@ class ToyRoom:
         for mesh in meshes:
             self.scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(mesh))
 
-    def render(self, T_world_camera: np.ndarray, size: tuple[int, int] | None = None):
+    def render(self, T_world_camera: np.ndarray,
+               size: tuple[int, int] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """rgb uint8 HxWx3 and depth float32 HxW (metres along the optical axis) for one camera pose."""
         import open3d as o3d
         import open3d.core as o3c
@@ -66,7 +73,7 @@ class ToyRoom:
         return rgb, depth
 
 
-def look_at(eye: np.ndarray, target: np.ndarray, up=(0.0, -1.0, 0.0)) -> np.ndarray:
+def look_at(eye: np.ndarray, target: np.ndarray, up: npt.ArrayLike = (0.0, -1.0, 0.0)) -> np.ndarray:
     """Camera-to-world pose (OpenCV axes: z forward, y down) looking from eye at target."""
     z = np.asarray(target, float) - eye
     z /= np.linalg.norm(z)
@@ -96,7 +103,7 @@ def handheld_path(num_frames: int, fps: int = FPS, seed: int = 0, loops: float =
 
 
 def toy_frames(num_frames: int, width: int = 320, height: int = 240, seed: int = 0, loops: float = 1.0,
-               depth_noise: float = 0.0, depth_size: tuple[int, int] | None = None):
+               depth_noise: float = 0.0, depth_size: tuple[int, int] | None = None) -> Iterator[Frame]:
     """Yield `Frame`s of the toy room along the hand-held path, with ground truth poses.
 
     depth_noise: relative sigma (sigma = noise * z). depth_size: render depth at another size (phone LiDAR).

@@ -27,7 +27,8 @@ class RoPE2D(nn.Module):
         self.base = base
         self._tables: dict[tuple, tuple[torch.Tensor, torch.Tensor]] = {}
 
-    def _cos_sin(self, dim: int, length: int, device: torch.device, dtype: torch.dtype):
+    def _cos_sin(self, dim: int, length: int, device: torch.device,
+                 dtype: torch.dtype) -> tuple[torch.Tensor, torch.Tensor]:
         key = (dim, length, device, dtype)
         table = self._tables.get(key)
         if table is None:

@@ -36,7 +36,8 @@ class Tracker(nn.Module):
         self.vis_predictor = nn.Sequential(nn.Linear(latent_dim, 1))
         self.conf_predictor = nn.Sequential(nn.Linear(latent_dim, 1))
 
-    def forward(self, query_points: torch.Tensor, fmaps: torch.Tensor, iters: int = 4):
+    def forward(self, query_points: torch.Tensor, fmaps: torch.Tensor,
+                iters: int = 4) -> tuple[list[torch.Tensor], torch.Tensor, torch.Tensor]:
         """query_points [B,N,2] (x, y image pixels of frame 0), fmaps [B,S,C,h,w] at 1/stride.
 
         Returns (per-iteration tracks [B,S,N,2] in image pixels, vis [B,S,N], conf [B,S,N]).
