@@ -135,7 +135,7 @@ def project(points: np.ndarray, intrinsics: CameraIntrinsics, T_world_camera: np
         ui, vi = np.round(u).astype(np.int64), np.round(v).astype(np.int64)
     inside = front & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
     visible = inside.copy()
-    if depth_test is not DepthTest.NONE:
+    if depth is not None and depth_test is not DepthTest.NONE:
         z_in = z[inside]
         z_obs = depth[vi[inside], ui[inside]].astype(np.float64)
         passed = depth_test_passes(z_in, z_obs, depth_test, tolerance, invalid_depth)

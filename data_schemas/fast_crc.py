@@ -10,15 +10,16 @@ from __future__ import annotations
 
 import zlib
 from types import ModuleType
+from typing import Any, Callable
 
 
 class _ZlibWithFastCrc:
     """`zlib` as an mcap module sees it, with a faster `crc32`."""
 
-    def __init__(self, crc32) -> None:
+    def __init__(self, crc32: Callable[..., int]) -> None:
         self.crc32 = crc32
 
-    def __getattr__(self, name: str):
+    def __getattr__(self, name: str) -> Any:
         return getattr(zlib, name)
 
 
@@ -35,7 +36,8 @@ def use_fast_crc(module: ModuleType) -> bool:
         return False
     probe = b"scenevggt" * 1000
     if getattr(module, "zlib", None) is zlib and crc32(probe, 7) == zlib.crc32(probe, 7):
-        module.zlib = _ZlibWithFastCrc(crc32)
+        # setattr: `module` is any module, so its static type does not know the `zlib` it holds
+        setattr(module, "zlib", _ZlibWithFastCrc(crc32))  # noqa: B010
         return True
     return False
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 import os
 from bisect import bisect_right
 from collections import OrderedDict
-from typing import Iterator
+from pathlib import Path
+from typing import Any, Iterator, Sequence, TypeVar
 
 import cv2
 import numpy as np
@@ -21,7 +22,7 @@ from .association import associate, nearest_within
 from .errors import ContractError
 from .json_messages import decode_instance_classes
 from .messages import (decode_calibration, decode_confidence, decode_depth, decode_instance_image, decode_pose)
-from .reader import McapFile
+from .reader import DecodedMessage, McapFile
 from .records import CameraIntrinsics, Frame
 
 DEFAULT_DEPTH_MAX_DT_NS = 20_000_000
@@ -39,8 +40,10 @@ _RAW_COLOR = {"rgb8": (3, None), "bgr8": (3, cv2.COLOR_BGR2RGB), "rgba8": (4, cv
               "bgra8": (4, cv2.COLOR_BGRA2RGB), "mono8": (1, cv2.COLOR_GRAY2RGB), "8UC3": (3, None)}
 
 
-def decode_color_message(msg, where: str) -> np.ndarray:
-    """uint8 RGB from the contract's CompressedImage, or from a RawImage another writer may have used."""
+def decode_color_message(msg: Any, where: str) -> np.ndarray:
+    """uint8 RGB from the contract's CompressedImage, or from a RawImage another writer may have used.
+
+    Told apart by their fields, not their class: a file's own schema may have built the message class."""
     if not hasattr(msg, "encoding"):
         return decode_color(msg.data, where)
     if msg.encoding not in _RAW_COLOR:
@@ -50,7 +53,8 @@ def decode_color_message(msg, where: str) -> np.ndarray:
     row = msg.width * channels
     if msg.step < row or len(msg.data) < msg.step * msg.height:
         raise ContractError(f"{where}: RawImage data too short for {msg.width}x{msg.height} {msg.encoding}")
-    img = np.frombuffer(msg.data, np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)[:, :row]
+    img: np.ndarray = np.frombuffer(msg.data, np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)
+    img = img[:, :row]
     img = img.reshape(msg.height, msg.width, channels)
     if conversion is not None:
         img = cv2.cvtColor(img, conversion)
@@ -61,7 +65,7 @@ def decode_color_message(msg, where: str) -> np.ndarray:
 _ACCEPTED_SCHEMAS = {T.COLOR_IMAGE: ("foxglove.CompressedImage", "foxglove.RawImage")}
 
 
-def _check_channel_type(path, topic: str, schema_name: str, message_encoding: str) -> None:
+def _check_channel_type(path: Path, topic: str, schema_name: str, message_encoding: str) -> None:
     """A channel of the right name but another type (JSON colour, a PointCloud on the depth topic) is refused
     by name before its first message is decoded, instead of failing deep in the decoder."""
     spec = T.spec_for(topic)
@@ -169,11 +173,15 @@ class FrameSource:
     def __len__(self) -> int:
         return len(self.color_ns)
 
-    def _intrinsics_at(self, topic: str, t: int) -> CameraIntrinsics | None:
-        return _latest_at(self._calib.get(topic, []), t)
+    def _color_intrinsics_at(self, t: int) -> CameraIntrinsics:
+        return _latest_at(self._calib[T.COLOR_CALIBRATION], t)  # never empty: _first_pass refused that
+
+    def _depth_intrinsics_at(self, t: int) -> CameraIntrinsics | None:
+        entries = self._calib[T.DEPTH_CALIBRATION]
+        return _latest_at(entries, t) if entries else None
 
     def _classes_at(self, t: int) -> dict[int, str] | None:
-        return _latest_at(self._classes, t)
+        return _latest_at(self._classes, t) if self._classes else None
 
     def __iter__(self) -> Iterator[Frame]:
         if len(self.color_ns) == 0:
@@ -216,7 +224,7 @@ class FrameSource:
             yield self._frame(index, c, parts)
             index += 1
 
-    def _take(self, msg, pending: "OrderedDict[int, dict]", need_depth: dict[int, int],
+    def _take(self, msg: DecodedMessage, pending: "OrderedDict[int, dict]", need_depth: dict[int, int],
               need_gt: dict[int, list[int]]) -> None:
         """File one decoded message under the colour frame(s) waiting for it."""
         t = msg.log_time_ns
@@ -246,7 +254,7 @@ class FrameSource:
         return True
 
     def _frame(self, index: int, c: int, parts: dict) -> Frame:
-        intr = self._intrinsics_at(T.COLOR_CALIBRATION, c)
+        intr = self._color_intrinsics_at(c)
         rgb = parts["rgb"]
         if (rgb.shape[1], rgb.shape[0]) != (intr.width, intr.height):
             raise ContractError(f"{self.path}: colour image at t={c} ns is {rgb.shape[1]}x{rgb.shape[0]} but its "
@@ -254,7 +262,7 @@ class FrameSource:
         depth = parts.get("depth")
         depth_intr = None
         if depth is not None:
-            depth_intr = self._intrinsics_at(T.DEPTH_CALIBRATION, c) or intr
+            depth_intr = self._depth_intrinsics_at(c) or intr
             if (depth.shape[1], depth.shape[0]) != (depth_intr.width, depth_intr.height):
                 depth_intr = depth_intr.scaled(depth.shape[1], depth.shape[0])
         instances = parts.get("instances")
@@ -264,10 +272,12 @@ class FrameSource:
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None)
 
 
-def _latest_at(entries: list[tuple[int, object]], t: int):
-    """The value of the last (stamp, value) entry at or before t (the first one if all are later), None if none.
-    Entries are in log-time order; a binary search because some writers repeat calibration on every frame."""
-    if not entries:
-        return None
+_V = TypeVar("_V")
+
+
+def _latest_at(entries: Sequence[tuple[int, _V]], t: int) -> _V:
+    """The value of the last (stamp, value) entry at or before t (the first one if all are later).
+    Entries are in log-time order and not empty; a binary search because some writers repeat calibration on
+    every frame."""
     k = bisect_right(entries, t, key=lambda entry: entry[0])
     return entries[max(k - 1, 0)][1]

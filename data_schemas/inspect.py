@@ -56,7 +56,9 @@ class InspectReport:
 
     @property
     def duration_s(self) -> float:
-        return 0.0 if self.start_ns is None else (self.end_ns - self.start_ns) / 1e9
+        if self.start_ns is None or self.end_ns is None:  # no messages (both are set by the first one)
+            return 0.0
+        return (self.end_ns - self.start_ns) / 1e9
 
     def as_dict(self) -> dict:
         out = asdict(self)
@@ -76,8 +78,8 @@ def inspect_mcap(path: str | os.PathLike) -> InspectReport:
     report = InspectReport(
         path=str(f.path), size_bytes=f.path.stat().st_size, library=header.library, profile=header.profile,
         has_summary=f.has_summary, truncated=f.truncated, message_count=sum(t.count for t in topics.values()),
-        start_ns=min((t.start_ns for t in topics.values()), default=None),
-        end_ns=max((t.end_ns for t in topics.values()), default=None),
+        start_ns=min((t.start_ns for t in topics.values() if t.start_ns is not None), default=None),
+        end_ns=max((t.end_ns for t in topics.values() if t.end_ns is not None), default=None),
         attachments=f.attachment_names())
     warnings = report.warnings
     if not f.has_summary:
@@ -106,9 +108,10 @@ def inspect_mcap(path: str | os.PathLike) -> InspectReport:
         warnings.append(f"messages are not written in log-time order across channels ({scan.file_order_backwards} "
                         f"steps back); strict validators report NON_MONOTONIC_LOG_TIME")
 
-    if f.has_summary and f.summary.statistics is not None:
-        counts = f.summary.statistics.channel_message_counts
-        for cid, channel in f.summary.channels.items():
+    summary = f.summary
+    if summary is not None and summary.statistics is not None:
+        counts = summary.statistics.channel_message_counts
+        for cid, channel in summary.channels.items():
             seen = topics[channel.topic].count if channel.topic in topics else 0
             if counts.get(cid, seen) != seen and not scan.error:
                 warnings.append(f"{channel.topic}: statistics say {counts[cid]} messages, the file holds {seen}")

@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
 from typing import Any
 
 from google.protobuf.message import Message
@@ -31,7 +33,7 @@ class SerializedMessage:
     """A protobuf message already serialized (deterministic=True) by `serialized(msg)`, e.g. on a worker thread,
     so the single writer thread does not spend its time copying large images (same bytes as the message)."""
 
-    pb_class: type
+    pb_class: type[Message]
     data: bytes
 
 
@@ -75,14 +77,14 @@ class McapWriter:
         self._first_time: int | None = None
 
     @property
-    def path(self):
+    def path(self) -> Path:
         return self._out.target
 
     @property
-    def tmp_path(self):
+    def tmp_path(self) -> Path:
         return self._out.tmp_path
 
-    def _schema_id(self, name: str, encoding: str, pb_class: type | None) -> int:
+    def _schema_id(self, name: str, encoding: str, pb_class: type[Message] | None) -> int:
         if name not in self._schemas:
             if encoding == "protobuf":
                 data = build_file_descriptor_set(pb_class).SerializeToString()
@@ -92,7 +94,7 @@ class McapWriter:
                 self._schemas[name] = self._writer.register_schema(name, "jsonschema", data)
         return self._schemas[name]
 
-    def _channel_id(self, topic: str, pb_class: type | None) -> int:
+    def _channel_id(self, topic: str, pb_class: type[Message] | None) -> int:
         if topic not in self._channels:
             spec = spec_for(topic)
             if spec.encoding == "protobuf" and pb_class is not None and pb_class.DESCRIPTOR.full_name != spec.schema:
@@ -166,7 +168,8 @@ class McapWriter:
     def __enter__(self) -> "McapWriter":
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
         if exc_type is None:
             self.close()
         else:

@@ -9,7 +9,7 @@ from data_schemas.records import CameraIntrinsics
 from scenevggt.geometry.keyframe_graph import GraphSettings, KeyframeGraph
 from scenevggt.geometry.rgbd_odometry import StoredImage, register, wrap
 from data_schemas.transforms import rotation_angle
-from scenevggt.geometry.toy_scene import ToyRoom, look_at
+from scenevggt.testing.toy_scene import ToyRoom, look_at
 
 K = CameraIntrinsics(160, 120, 136.0, 136.0, 79.5, 59.5)
 

@@ -82,7 +82,7 @@ class KeyframeGraph:
                           weight=s.failed_link_weight if weak else 1.0)
         node = _Node(key, StoredImage.of(image), image, np.array(pose, dtype=np.float64), 1.0)
         found = 0
-        for candidate in self._candidates(pose, {tracked_from} if previous is not None else set()):
+        for candidate in self._candidates(pose, {previous.key} if previous is not None else set()):
             guess = np.linalg.inv(candidate.pose) @ pose
             candidate_image = self._image(candidate)
             T, fitness = register(candidate_image, image, guess)

@@ -13,7 +13,7 @@ setting of the stage (`DERIVED`); `rules()` fills them in. The flat keys of the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import ClassVar, Literal, get_args
+from typing import ClassVar, Literal, get_args, overload
 
 from scenevggt.choices import check_choices
 from scenevggt.errors import ConfigError
@@ -125,6 +125,15 @@ class SemanticsConfig:
                             "seat_occupant_min_confidence": "occupant_min_confidence",
                             "seat_max_age_s": "max_age_s"}),
     }
+
+    @overload
+    def rules(self, section: Literal["tracking"]) -> TrackingParams: ...
+    @overload
+    def rules(self, section: Literal["reid"]) -> ReidParams: ...
+    @overload
+    def rules(self, section: Literal["decay"]) -> DecayRules: ...
+    @overload
+    def rules(self, section: Literal["seats"]) -> SeatRule: ...
 
     def rules(self, section: str) -> TrackingParams | ReidParams | DecayRules | SeatRule:
         """The section's rule with its DERIVED fields set from the settings they follow (by name)."""

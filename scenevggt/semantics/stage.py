@@ -11,15 +11,16 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from typing import Sequence
 
 import numpy as np
 
-from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
+from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer, vec3
 from data_schemas.transforms import relative_rotation_angles_deg
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
-from scenevggt.block_types import BlockGeometry
+from scenevggt.block_types import BlockGeometry, TrackResult
 from scenevggt.memory.robust_box import robust_box
 
 from .config import SemanticsConfig
@@ -49,12 +50,20 @@ class _CachedFrame:
     ids: list[int]
 
 
+_ListMasks = list[list[InstanceMask]]  # per list frame, its instance masks
+
+
 @dataclass
 class _Lifted:
     points: np.ndarray  # [P, 3] all frames together
     medians: np.ndarray  # [F, 3] one per frame with points
     frame_ts: list[int]  # timestamps of those frames
     whole: bool = True  # seen at least once not cut by the image border (or too big to fit anyway)
+
+
+def _seen_in(lifted: _Lifted | None, block_ts: set[int]) -> bool:
+    """The tracklet has 3-D points from at least one of this block's own frames (not only its keyframes)."""
+    return lifted is not None and any(ts in block_ts for ts in lifted.frame_ts)
 
 
 def _missed(obj: MemoryObject) -> bool:
@@ -82,20 +91,21 @@ class SemanticStage:
     # ------------------------------------------------------------------ public
     def process(self, block: BlockGeometry) -> SemanticResult:
         block_frames = block.block_frames
-        if self.segmenter is None:
+        segmenter = self.segmenter
+        if segmenter is None:
             return SemanticResult([None] * len(block_frames))
         timings: dict[str, float] = {}
         t_all = time.perf_counter()
 
         t0 = time.perf_counter()
-        masks = self._segment_list(block)
+        masks = self._segment_list(block, segmenter)
         timings["semantics.segment_s"] = time.perf_counter() - t0
 
         t0 = time.perf_counter()
         shape = block.frames[0].rgb.shape[:2]
         track_time = [0.0]
 
-        def timed_track(query):
+        def timed_track(query: np.ndarray) -> TrackResult:
             t = time.perf_counter()
             out = block.track(query)
             track_time[0] += time.perf_counter() - t
@@ -121,8 +131,8 @@ class SemanticStage:
         now_ns = block_frames[-1].timestamp_ns if block_frames else block.frames[-1].timestamp_ns
         views = self._views(block, masks, tracking)
         block_ts = self._block_ts(block)
-        observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets if ids[t.index] and lifted[t.index] is not None
-                    and any(ts in block_ts for ts in lifted[t.index].frame_ts)}
+        observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets
+                    if ids[t.index] and _seen_in(lifted[t.index], block_ts)}
         events += update_unobserved(self.memory, observed, views, self._block_rules(block), now_ns)
         events += pair_moved(self.memory, self._decay, now_ns)
         timings["semantics.memory_s"] = time.perf_counter() - t0
@@ -153,14 +163,14 @@ class SemanticStage:
         return up / np.linalg.norm(up)
 
     # ------------------------------------------------------------------ steps
-    def _segment_list(self, block: BlockGeometry) -> list[list[InstanceMask]]:
+    def _segment_list(self, block: BlockGeometry, segmenter: Segmenter) -> list[list[InstanceMask]]:
         out = []
         for frame in block.frames:
             cached = self._cache.get(frame.timestamp_ns)
             if cached is not None:
                 out.append(cached.masks)
                 continue
-            raw = self.segmenter.segment(frame)
+            raw = segmenter.segment(frame)
             out.append(erode_masks(raw, self.config.erosion_px, self.config.min_mask_pixels))
         return out
 
@@ -168,7 +178,7 @@ class SemanticStage:
     def _block_ts(block: BlockGeometry) -> set[int]:
         return {f.timestamp_ns for f in block.block_frames}
 
-    def _lift_tracklets(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[_Lifted | None]:
+    def _lift_tracklets(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[_Lifted | None]:
         """Points of each tracklet: block frames always; keyframes too for tracklets without a known id
         (they were never lifted under an id, and more views make re-identification surer)."""
         c = self.config
@@ -196,7 +206,7 @@ class SemanticStage:
             out.append(_Lifted(np.concatenate(pts), np.stack(meds).astype(np.float32), ts, whole) if pts else None)
         return out
 
-    def _assign_ids(self, block: BlockGeometry, masks, tracking: ListTracking,
+    def _assign_ids(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking,
                     lifted: list[_Lifted | None]) -> tuple[dict[int, int], list[ChangeEvent]]:
         """Global id per tracklet (by frame-0 mask index): carried over, re-identified, or new."""
         events: list[ChangeEvent] = []
@@ -204,21 +214,21 @@ class SemanticStage:
         first = self._cache.get(block.frames[0].timestamp_ns)
         block_ts = self._block_ts(block)
         claimed: set[int] = set()
-        fresh: list[int] = []
+        fresh: list[tuple[int, _Lifted]] = []  # tracklets with no carried-over id, and their points
         for t in tracking.tracklets:
             prior = self.memory.resolve(first.ids[t.index]) if first is not None else 0
+            lf = lifted[t.index]
             if prior and prior in self.memory.objects and prior not in claimed:
                 ids[t.index] = prior
                 claimed.add(prior)
             else:
                 ids[t.index] = 0
-                if lifted[t.index] is not None:
-                    fresh.append(t.index)
+                if lf is not None:
+                    fresh.append((t.index, lf))
         # re-identification of the new tracklets against the memory (class-consistent, one-to-one)
         q = self.config.box_quantile
         cands, targets = [], []
-        for i in fresh:
-            lf = lifted[i]
+        for i, lf in fresh:
             lo, hi = robust_box(lf.points, q)
             cands.append(ReidCandidate(tracking.tracklets[i].class_name, lf.medians, lo, hi))
         for obj in self.memory.live():
@@ -227,8 +237,7 @@ class SemanticStage:
             lo, hi = obj.box(q)
             targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi, _missed(obj)))
         matches = assign_reid(cands, targets, self._reid) if cands and targets else [None] * len(cands)
-        for i, match in zip(fresh, matches):
-            lf = lifted[i]
+        for (i, lf), match in zip(fresh, matches):
             seen_block = [ts for ts in lf.frame_ts if ts in block_ts]
             first_ts = min(lf.frame_ts)
             if match is not None:
@@ -251,20 +260,22 @@ class SemanticStage:
                 ids[i] = obj.object_id
                 claimed.add(obj.object_id)
                 events.append(ChangeEvent(first_ts, obj.object_id, obj.class_name, "appeared",
-                                          tuple(float(x) for x in obj.position), ""))
+                                          vec3(obj.position), ""))
+        fresh_index = {i for i, _ in fresh}
         for t in tracking.tracklets:  # carried-over ids: add this block's observations
             oid = ids[t.index]
-            if oid and t.index not in fresh and lifted[t.index] is not None:
+            lf = lifted[t.index]
+            if oid and t.index not in fresh_index and lf is not None:
                 obj = self.memory.objects[oid]
-                seen_block = [ts for ts in lifted[t.index].frame_ts if ts in block_ts]
+                seen_block = [ts for ts in lf.frame_ts if ts in block_ts]
                 if seen_block:
                     if obj.state in (RETAINED, REMOVED):
                         events.append(ChangeEvent(min(seen_block), oid, obj.class_name, "reappeared", None,
                                                   "tracked again"))
-                    self._observe(obj, lifted[t.index], block, block_ts, seen_block)
+                    self._observe(obj, lf, block, block_ts, seen_block)
         for e in events:
             if e.position is None:
-                e.position = tuple(float(x) for x in self.memory.objects[e.object_id].position)
+                e.position = vec3(self.memory.objects[e.object_id].position)
         return ids, events
 
     def _defer(self, class_name: str, lf: _Lifted, claimed: set[int]) -> bool:
@@ -320,7 +331,7 @@ class SemanticStage:
             self.memory.merge(keep, drop, block.block_index)
             obj = self.memory.objects[keep]
             events.append(ChangeEvent(block.block_frames[-1].timestamp_ns if block.block_frames else 0, keep,
-                                      obj.class_name, "reappeared", tuple(float(x) for x in obj.position),
+                                      obj.class_name, "reappeared", vec3(obj.position),
                                       f"object {drop} was the same object: merged"))
         return events
 
@@ -331,7 +342,7 @@ class SemanticStage:
         self.memory.add_observation(obj, lf.points, lf.medians, max(seen_block), block.block_index)
         obj.note_observed(seen_block)
 
-    def _untracked_occupants(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[np.ndarray]:
+    def _untracked_occupants(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[np.ndarray]:
         """3D points of the latest frame's occupant-class masks that got no id (they still take a seat)."""
         s = len(block.frames) - 1
         if s < block.num_keyframes:
@@ -360,15 +371,15 @@ class SemanticStage:
         return replace(self._decay, pose_sigma_m=self._decay.pose_sigma_m + dt,
                        pose_sigma_deg=self._decay.pose_sigma_deg + dr)
 
-    def _views(self, block: BlockGeometry, masks, tracking: ListTracking) -> list[FrameView]:
+    def _views(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[FrameView]:
         start = block.num_keyframes
-        frames = range(start, len(block.frames))
+        frames: Sequence[int] = range(start, len(block.frames))
         if self.config.visibility_frames == "last":
             frames = [len(block.frames) - 1]
         return [FrameView(block.frames[s].timestamp_ns, block.T_world_camera_raw[s], block.intrinsics[s],
                           block.depth[s], tracking.labels[s], [m.class_name for m in masks[s]]) for s in frames]
 
-    def _instance_images(self, block: BlockGeometry, masks, tracking: ListTracking,
+    def _instance_images(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking,
                          ids: dict[int, int]) -> list[np.ndarray | None]:
         out = []
         for s in range(block.num_keyframes, len(block.frames)):
@@ -379,7 +390,7 @@ class SemanticStage:
             out.append(lut[tracking.labels[s]])
         return out
 
-    def _remember_frames(self, block: BlockGeometry, masks, tracking: ListTracking, ids: dict[int, int]) -> None:
+    def _remember_frames(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking, ids: dict[int, int]) -> None:
         """Keep only this list's frames: the next list's keyframes are among them (bounded memory)."""
         cache = {}
         for s, frame in enumerate(block.frames):
@@ -395,7 +406,6 @@ class SemanticStage:
             if obj.state != REMOVED:
                 dist, bearing = distance_and_bearing(T_user, obj.position)
             out.append(ObjectState(obj.object_id, obj.class_name, obj.state, float(obj.confidence),
-                                   tuple(float(x) for x in obj.position), tuple(float(x) for x in lo),
-                                   tuple(float(x) for x in hi), int(obj.first_seen_ns), int(obj.last_seen_ns),
+                                   vec3(obj.position), vec3(lo), vec3(hi), int(obj.first_seen_ns), int(obj.last_seen_ns),
                                    dist, bearing))
         return out

@@ -8,25 +8,18 @@ with frame 0's depth and projecting it into every list frame; a point hidden beh
 
 from __future__ import annotations
 
-import cv2
+from typing import Callable, Sequence
+
 import numpy as np
 
 from data_schemas import camera
-from data_schemas.records import Frame
+from data_schemas.records import CameraIntrinsics, Frame
 from scenevggt.block_types import BlockGeometry, TrackResult
+from scenevggt.geometry.sensor_depth import depth_at_colour
 
 
-def depth_at_colour(frame: Frame) -> np.ndarray:
-    """The frame's depth resampled to the colour resolution (nearest; NaN and 0 stay invalid)."""
-    h, w = frame.rgb.shape[:2]
-    d = frame.depth.astype(np.float32)
-    d = np.where(camera.valid_depth(d), d, np.nan).astype(np.float32)
-    if d.shape != (h, w):
-        d = cv2.resize(d, (w, h), interpolation=cv2.INTER_NEAREST)
-    return d
-
-
-def reprojection_tracker(depth: np.ndarray, poses: np.ndarray, intrinsics, occlusion_tol_m: float = 0.03):
+def reprojection_tracker(depth: np.ndarray, poses: np.ndarray, intrinsics: Sequence[CameraIntrinsics],
+                         occlusion_tol_m: float = 0.03) -> Callable[[np.ndarray], TrackResult]:
     """A `track(query_points)` callable over a list with known depth [S,H,W] and poses [S,4,4]."""
 
     def track(query: np.ndarray) -> TrackResult:
