@@ -4,6 +4,7 @@ and a screenshot."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import time
 from dataclasses import dataclass, field
@@ -19,21 +20,43 @@ def chromium_path() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
+def browser_cpu_s(profile: Path) -> float:
+    """CPU seconds used so far by the running Chromium processes of this profile (Linux /proc; 0 elsewhere): on
+    a shared machine, a measure of the work a page costs that the other jobs do not change much."""
+    total, tick, key = 0.0, os.sysconf("SC_CLK_TCK"), str(profile).encode()
+    for pid in (p for p in os.listdir("/proc") if p.isdigit()) if os.path.isdir("/proc") else ():
+        try:
+            if key not in Path(f"/proc/{pid}/cmdline").read_bytes():
+                continue
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        total += (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+    return total
+
+
 @dataclass
 class PageVisit:
     console_errors: list[str] = field(default_factory=list)
     requests: list[str] = field(default_factory=list)  # every URL but the page's own
-    rendered: str | None = None  # body[data-rendered]: "ok" once every figure is drawn
-    plot_titles: list[str] = field(default_factory=list)  # titles Plotly drew (SVG text)
+    rendered: str | None = None  # body[data-rendered]: "ok" once the figures in the first view are drawn
+    drawn_at_first: list[str] = field(default_factory=list)  # ids of the plot boxes drawn before any scrolling
+    plots: list[str] = field(default_factory=list)  # ids of every plot box on the page
+    plot_titles: list[str] = field(default_factory=list)  # titles Plotly drew (SVG text), after scrolling to each
     section_ids: list[str] = field(default_factory=list)
     screenshot: Path | None = None
     pixel_std: float = 0.0  # over the screenshot: ~0 for a blank page
     distinct_colours: int = 0
-    seconds: float = 0.0  # from navigation to "rendered"
+    seconds: float = 0.0  # from navigation to "rendered" (the first view drawn)
+    all_seconds: float = 0.0  # from navigation to every figure drawn, scrolling to each in turn (0: not asked)
+    cpu_seconds: float = 0.0  # CPU of the browser's processes over `seconds`
+    all_cpu_seconds: float = 0.0  # ... over `all_seconds`
 
 
 def visit(page_path: Path, work_dir: Path, timeout_s: float = 60.0, width: int = 1280,
-          height: int = 2400) -> PageVisit:
+          height: int = 2400, scroll: bool = True) -> PageVisit:
+    """With `scroll`, each plot box is scrolled into view in turn and waited for (figures are drawn when they come
+    near the window), then the window goes back to the top for the screenshot."""
     from PIL import Image
     from playwright.sync_api import sync_playwright
 
@@ -50,11 +73,19 @@ def visit(page_path: Path, work_dir: Path, timeout_s: float = 60.0, width: int =
             page.on("console", lambda m: out.console_errors.append(m.text) if m.type == "error" else None)
             page.on("pageerror", lambda e: out.console_errors.append(f"uncaught: {e}"))
             context.on("request", lambda r: out.requests.append(r.url) if r.url != url else None)
-            t0 = time.perf_counter()
+            cpu0, t0 = browser_cpu_s(profile), time.perf_counter()
             page.goto(url)
             page.wait_for_selector("body[data-rendered]", timeout=timeout_s * 1000)
-            out.seconds = time.perf_counter() - t0
+            out.seconds, out.cpu_seconds = time.perf_counter() - t0, browser_cpu_s(profile) - cpu0
             out.rendered = page.evaluate("document.body.dataset.rendered")
+            out.drawn_at_first = page.evaluate("[...document.querySelectorAll('.plot[data-drawn]')].map(e => e.id)")
+            out.plots = page.evaluate("[...document.querySelectorAll('.plot')].map(e => e.id)")
+            if scroll and out.rendered == "ok":
+                for div in out.plots:
+                    page.evaluate(f"document.getElementById('{div}').scrollIntoView()")
+                    page.wait_for_selector(f"#{div}[data-drawn]", timeout=timeout_s * 1000)
+                out.all_seconds, out.all_cpu_seconds = time.perf_counter() - t0, browser_cpu_s(profile) - cpu0
+                page.evaluate("window.scrollTo(0, 0)")
             out.plot_titles = page.evaluate("[...document.querySelectorAll('.gtitle')].map(e => e.textContent)")
             out.section_ids = page.evaluate("[...document.querySelectorAll('section')].map(e => e.id)")
             out.screenshot = work_dir / f"{page_path.stem}.png"

@@ -10,7 +10,7 @@ from .data import ReportData
 from .figures import (SEAT_COLOURS, STATE_COLOURS, Panel, end_time_s, map_sample, plotly_go, state_bars, state_runs,
                       top_view_axes, with_point_colours)
 from .page import build_page
-from .subsample import MAX_ERROR_SAMPLES, MAX_POSES, even_indices, kept_note
+from .subsample import MAX_ERROR_SAMPLES, MAX_MAP_POINTS_TOP, MAX_POSES, even_indices, kept_note
 
 DIFF_TITLES = {
     "diff-top": "Both runs, top view",
@@ -55,7 +55,7 @@ def diff_panels(a: ReportData, b: ReportData, align: str) -> list[Panel]:
     times, pa, pb = _aligned_b(a, b, align)
     notes = [n for n in [kept_note("poses", min(len(pa), MAX_POSES), len(pa))] if n]
     idx = even_indices(len(pa), MAX_POSES)
-    pts, colours, map_note = map_sample(a, None)
+    pts, colours, map_note = map_sample(a, None, MAX_MAP_POINTS_TOP, "the top view")
     notes += [map_note] if map_note else []
     i, j = top_view_axes(pa if len(pa) else a.positions)
     top = go.Figure()

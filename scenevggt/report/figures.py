@@ -12,7 +12,8 @@ from typing import Any
 import numpy as np
 
 from .data import ReportData
-from .subsample import MAX_BLOCKS, MAX_ERROR_SAMPLES, MAX_MAP_POINTS, MAX_POSES, even_indices, kept_note
+from .subsample import (MAX_BLOCKS, MAX_ERROR_SAMPLES, MAX_MAP_POINTS_3D, MAX_MAP_POINTS_TOP, MAX_POSES, even_indices,
+                        kept_note)
 
 STATE_COLOURS = {"RECENT": "#2ca02c", "RETAINED": "#ff7f0e", "REMOVED": "#7f7f7f"}
 SEAT_COLOURS = {"free": "#2ca02c", "occupied": "#d62728", "unknown": "#bdbdbd"}
@@ -81,13 +82,15 @@ def _moves(data: ReportData, matrix: np.ndarray | None) -> list[tuple[np.ndarray
     return out
 
 
-def map_sample(data: ReportData, matrix: np.ndarray | None) -> tuple[np.ndarray, list[str] | None, str | None]:
-    idx = even_indices(len(data.map_points), MAX_MAP_POINTS)
+def map_sample(data: ReportData, matrix: np.ndarray | None, limit: int,
+               where: str) -> tuple[np.ndarray, list[str] | None, str | None]:
+    """At most `limit` map points (aligned by `matrix`), their colours, and the page's note when some were left out."""
+    idx = even_indices(len(data.map_points), limit)
     pts = _apply(matrix, data.map_points[idx]).astype(np.float32)
     colours = None
     if data.map_colors is not None:
         colours = [f"rgb({r},{g},{b})" for r, g, b in data.map_colors[idx].tolist()]
-    return pts, colours, kept_note("map points", len(idx), len(data.map_points))
+    return pts, colours, kept_note(f"map points in {where}", len(idx), len(data.map_points))
 
 
 def _trajectory_lines(data: ReportData) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None, list[str]]:
@@ -105,8 +108,8 @@ def _trajectory_lines(data: ReportData) -> tuple[np.ndarray, np.ndarray | None, 
 def trajectory_panels(data: ReportData) -> list[Panel]:
     go = plotly_go()
     est, gt, matrix, notes = _trajectory_lines(data)
-    pts, colours, map_note = map_sample(data, matrix)
-    notes += [map_note] if map_note else []
+    pts, colours, top_note = map_sample(data, matrix, MAX_MAP_POINTS_TOP, "the top view")
+    pts3, colours3, three_note = map_sample(data, matrix, MAX_MAP_POINTS_3D, "the 3-D view")
     kind = data.gt.metrics["alignment"] if data.gt is not None else None
     est_name = f"estimate ({kind}-aligned)" if kind else "estimate"
     i, j = top_view_axes(gt if gt is not None else est)
@@ -127,8 +130,8 @@ def trajectory_panels(data: ReportData) -> list[Panel]:
     top.update_layout(title=dict(text=TITLES["trajectory-top"]), xaxis_title=f"{names[i]} [m]",
                       yaxis_title=f"{names[j]} [m]", yaxis=dict(scaleanchor="x", scaleratio=1), height=520)
     three = go.Figure()
-    if len(pts):
-        three.add_trace(go.Scatter3d(x=pts[:, 0], y=pts[:, 1], z=pts[:, 2], mode="markers", name="map points",
+    if len(pts3):
+        three.add_trace(go.Scatter3d(x=pts3[:, 0], y=pts3[:, 1], z=pts3[:, 2], mode="markers", name="map points",
                                      marker=dict(size=1.5, color="#9e9e9e"), hoverinfo="skip"))
     if gt is not None:
         three.add_trace(go.Scatter3d(x=gt[:, 0], y=gt[:, 1], z=gt[:, 2], mode="lines", name="ground truth",
@@ -141,9 +144,15 @@ def trajectory_panels(data: ReportData) -> list[Panel]:
     three.update_layout(title=dict(text=TITLES["trajectory-3d"]), height=620,
                         scene=dict(aspectmode="data", xaxis_title="x [m]", yaxis_title="y [m]", zaxis_title="z [m]"))
     note = data.note_no_gt if data.gt is None else ""
-    return [Panel("trajectory-top", TITLES["trajectory-top"], with_point_colours(top, colours), note, subsampled=notes),
-            Panel("trajectory-3d", TITLES["trajectory-3d"], with_point_colours(three, colours), note,
-                  subsampled=notes)]
+    return [Panel("trajectory-top", TITLES["trajectory-top"], with_point_colours(top, colours),
+                  _joined(note, top_note), subsampled=notes + [n for n in [top_note] if n]),
+            Panel("trajectory-3d", TITLES["trajectory-3d"], with_point_colours(three, colours3),
+                  _joined(note, three_note), subsampled=notes + [n for n in [three_note] if n])]
+
+
+def _joined(*notes: str | None) -> str:
+    """A panel's note: the reasons and subsampling it should state, in one line."""
+    return "; ".join(n for n in notes if n)
 
 
 def _block_spans(data: ReportData) -> list[tuple[float, float, dict]]:

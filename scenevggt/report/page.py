@@ -6,6 +6,12 @@ arrays into compact typed arrays. Its bundle is 4.8 MB of JavaScript, so the pag
 figures, gzip-compressed and base64-encoded (~2 MB); a few lines of script inflate them with the
 browser's own DecompressionStream (every current browser has it) and hand them to Plotly. The output is
 deterministic: same data, same bytes.
+
+Figures are drawn when they come near the window (an IntersectionObserver), not all at once: a big run's
+3-D view alone costs seconds of WebGL work, and the first view of the page (summary and top view) should
+not wait for panels nobody has scrolled to. Each plot box gets its figure's height up front, so the page
+does not jump when a figure arrives. body[data-rendered] is set once the figures in the first view are
+drawn; each drawn box gets data-drawn, and body[data-all-drawn] is set when none is left.
 """
 
 from __future__ import annotations
@@ -27,7 +33,10 @@ th,td{padding:3px 10px;text-align:left;border-bottom:1px solid #eee;vertical-ali
 tr.pass td:last-child{color:#1b7f2a;font-weight:600}tr.fail td:last-child{color:#c62828;font-weight:600}
 .note{color:#555;font-style:italic;font-size:13px}pre{font-size:12px;white-space:pre-wrap;margin:2px 0}
 ol.spoken li{margin:4px 0}#status{color:#c62828}
+.plot:empty{background:#fafafa;color:#777;font-style:italic;font-size:13px}
+.plot:empty::before{content:"drawn when scrolled into view";display:block;padding:16px}
 """
+MARGIN_PX = 200  # a figure this close to the window is drawn already, so it is usually there when seen
 
 LOADER = """
 async function inflate(id) {
@@ -37,21 +46,42 @@ async function inflate(id) {
   const stream = new Blob([bytes]).stream().pipeThrough(new DecompressionStream("gzip"));
   return await new Response(stream).text();
 }
+function failed(err) {
+  document.getElementById("status").textContent = "the figures could not be drawn: " + err;
+  document.body.dataset.rendered = "error";
+  console.error(err);
+}
 (async () => {
   const lib = document.createElement("script");
   lib.textContent = await inflate("plotly-gz");
   document.head.appendChild(lib);
-  const figures = JSON.parse(await inflate("figures-gz"));
-  await Promise.all(figures.map(f => Plotly.newPlot(f.div, f.figure.data, f.figure.layout,
-                                                    {responsive: true, displaylogo: false})));
+  const waiting = new Map(JSON.parse(await inflate("figures-gz")).map(f => [f.div, f.figure]));
+  let queue = Promise.resolve();  // one figure at a time, in the order they are asked for
+  const draw = div => {
+    const figure = waiting.get(div);
+    if (!figure) return queue;
+    waiting.delete(div);
+    queue = queue.then(() => Plotly.newPlot(div, figure.data, figure.layout, {responsive: true, displaylogo: false}))
+      .then(() => {
+        document.getElementById(div).dataset.drawn = "ok";
+        if (!waiting.size) document.body.dataset.allDrawn = "ok";
+      });
+    return queue;
+  };
+  const near = div => {
+    const box = document.getElementById(div).getBoundingClientRect();
+    return box.top < innerHeight + MARGIN_PX && box.bottom > -MARGIN_PX;
+  };
+  await Promise.all([...waiting.keys()].filter(near).map(draw));
   document.getElementById("status").textContent = "";
   document.body.dataset.rendered = "ok";
-})().catch(err => {
-  document.getElementById("status").textContent = "the figures could not be drawn: " + err;
-  document.body.dataset.rendered = "error";
-  console.error(err);
-});
-"""
+  const seen = new IntersectionObserver(entries => entries.filter(e => e.isIntersecting).forEach(e => {
+    seen.unobserve(e.target);
+    draw(e.target.id).catch(failed);
+  }), {rootMargin: MARGIN_PX + "px 0px"});
+  for (const div of waiting.keys()) seen.observe(document.getElementById(div));
+})().catch(failed);
+""".replace("MARGIN_PX", str(MARGIN_PX))
 
 
 def _b64gz(data: bytes) -> str:
@@ -79,7 +109,15 @@ def _section(panel: Panel) -> str:
     if panel.figure is None:
         return (f"<section id='{panel.key}'><h2>{escape(panel.title)}</h2>{note or ''}"
                 f"<p class='note'>left out</p></section>")
-    return f"<section id='{panel.key}'>{note}<div class='plot' id='plot-{panel.key}'></div>{panel.html}</section>"
+    height = _figure_height(panel.figure)
+    return (f"<section id='{panel.key}'>{note}<div class='plot' id='plot-{panel.key}' style='height:{height}px'></div>"
+            f"{panel.html}</section>")
+
+
+def _figure_height(figure) -> int:
+    """The height the figure asks for (Plotly's default 450 when it asks for none), reserved before it is drawn."""
+    layout = figure["layout"] if isinstance(figure, dict) else figure.layout.to_plotly_json()
+    return int(layout.get("height") or 450)
 
 
 def build_page(title: str, summary: str, panels: list[Panel], summary_title: str = "Summary") -> str:

@@ -5,7 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 MAX_POSES = 2000  # per trajectory line
-MAX_MAP_POINTS = 30_000  # in the 3-D view and the top view
+# Map points cost the browser most (WebGL, software-rendered where there is no GPU): the top view is in the
+# page's first view, so it gets fewer; the 3-D view is drawn only when scrolled to. 30 000 in each took 4.6-4.9 s
+# to draw the page in headless Chromium here; see benchmarks/report_speed.py.
+MAX_MAP_POINTS_TOP = 10_000  # in the top view (of a run, and of a diff)
+MAX_MAP_POINTS_3D = 15_000  # in the 3-D view
 MAX_ERROR_SAMPLES = 3000  # per error curve
 MAX_BLOCKS = 2000  # diagnostics bars
 
