@@ -39,7 +39,8 @@ def browser_cpu_s(profile: Path) -> float:
 class PageVisit:
     console_errors: list[str] = field(default_factory=list)
     requests: list[str] = field(default_factory=list)  # every URL but the page's own
-    rendered: str | None = None  # body[data-rendered]: "ok" once the figures in the first view are drawn
+    rendered: str | None = None  # body[data-rendered]: "ok" once the figures in the first view (and, after
+    # scrolling, all the others) are drawn; "error" when one failed
     drawn_at_first: list[str] = field(default_factory=list)  # ids of the plot boxes drawn before any scrolling
     plots: list[str] = field(default_factory=list)  # ids of every plot box on the page
     plot_titles: list[str] = field(default_factory=list)  # titles Plotly drew (SVG text), after scrolling to each
@@ -83,8 +84,10 @@ def visit(page_path: Path, work_dir: Path, timeout_s: float = 60.0, width: int =
             if scroll and out.rendered == "ok":
                 for div in out.plots:
                     page.evaluate(f"document.getElementById('{div}').scrollIntoView()")
-                    page.wait_for_selector(f"#{div}[data-drawn]", timeout=timeout_s * 1000)
+                    page.wait_for_selector(f"#{div}[data-drawn], body[data-rendered=error]", state="attached",
+                                           timeout=timeout_s * 1000)
                 out.all_seconds, out.all_cpu_seconds = time.perf_counter() - t0, browser_cpu_s(profile) - cpu0
+                out.rendered = page.evaluate("document.body.dataset.rendered")  # "error": a figure failed on the way
                 page.evaluate("window.scrollTo(0, 0)")
             out.plot_titles = page.evaluate("[...document.querySelectorAll('.gtitle')].map(e => e.textContent)")
             out.section_ids = page.evaluate("[...document.querySelectorAll('section')].map(e => e.id)")

@@ -17,8 +17,9 @@ from replay_testkit import PLANTED_OFFSET, make_input, replay_to
 from scenevggt.cli import main
 from scenevggt.report import load_report_data, run_report_html
 from scenevggt.report.data import ReportData
-from scenevggt.report.figures import TITLES
-from scenevggt.report.subsample import MAX_MAP_POINTS, MAX_POSES, even_indices
+from scenevggt.report.figures import TITLES, Panel
+from scenevggt.report.page import build_page
+from scenevggt.report.subsample import MAX_MAP_POINTS_3D, MAX_MAP_POINTS_TOP, MAX_POSES, even_indices
 
 
 def figures_of(page: str) -> dict[str, dict]:
@@ -81,6 +82,18 @@ def test_without_ground_truth_the_panels_that_need_it_are_left_out_with_a_note(s
         assert reason in bare
 
 
+def test_blocks_whose_tracking_failed_are_shaded_and_labelled_once(scripted):
+    rec, out, _ = scripted
+    data = load_report_data(out, rec)
+    counts = [0, 1, 1, 3] + [3] * (len(data.diagnostics) - 4)  # cumulative: grew in blocks 1 and 3
+    data = replace(data, diagnostics=[dict(d, **{"geometry.odometry_failures": c})
+                                      for d, c in zip(data.diagnostics, counts)])
+    figure = figures_of(run_report_html(data))["plot-errors"]
+    shapes = figure["layout"]["shapes"]
+    assert len(shapes) == 2  # the two blocks
+    assert {a["text"] for a in figure["layout"]["annotations"]} == {"tracking failed"}  # not Plotly's "new text"
+
+
 def test_big_runs_are_subsampled_and_say_so(scripted):
     _, out, _ = scripted
     small = load_report_data(out)
@@ -92,11 +105,19 @@ def test_big_runs_are_subsampled_and_say_so(scripted):
                      small.diagnostics, note_no_gt=small.note_no_gt)
     page = run_report_html(big)
     assert len(page) < 15e6
-    assert f"{MAX_POSES} of {n} poses" in page and f"{MAX_MAP_POINTS} of {m} map points" in page
-    three = {t["name"]: t for t in figures_of(page)["plot-trajectory-3d"]["data"]}
-    assert len(decoded(three["map points"]["x"])) == MAX_MAP_POINTS
-    colours = three["map points"]["marker"]["color"]  # each point in its own colour
-    assert len(colours) == MAX_MAP_POINTS and colours[-1] == "rgb({},{},{})".format(*big.map_colors[-1])
+    assert f"{MAX_POSES} of {n} poses" in page
+    # the map is subsampled more in the top view (drawn in the first view) than in the 3-D view, and each panel
+    # says so above its figure (as well as the summary)
+    for key, limit, where in (("trajectory-top", MAX_MAP_POINTS_TOP, "top view"),
+                              ("trajectory-3d", MAX_MAP_POINTS_3D, "3-D view")):
+        note = f"{limit} of {m} map points in the {where} (evenly spaced)"
+        assert re.search(f"<section id='{key}'><p class='note'>[^<]*{re.escape(note)}", page), note
+        assert page.count(note) == 2  # the panel's note and the summary's
+        trace = next(t for t in figures_of(page)[f"plot-{key}"]["data"] if t["name"] == "map points")
+        assert len(decoded(trace["x"])) == limit
+        colours = trace["marker"]["color"]  # each point in its own colour
+        assert len(colours) == limit and colours[-1] == "rgb({},{},{})".format(*big.map_colors[-1])
+    assert MAX_MAP_POINTS_TOP < MAX_MAP_POINTS_3D
     idx = even_indices(n, 50)
     assert idx[0] == 0 and idx[-1] == n - 1 and len(idx) == 50 and np.all(np.diff(idx) > 0)
 
@@ -159,6 +180,28 @@ def test_demo_report_in_headless_chromium(browser, tmp_path_factory, record_prop
     print(f"report screenshot: {v.screenshot}")
     record_property("artifact", str(v.screenshot))  # listed at the end of the run (tests/conftest.py)
     assert v.console_errors == [] and v.requests == [] and v.rendered == "ok"
-    assert sorted(v.plot_titles) == sorted(TITLES.values())  # every panel drawn by Plotly
+    assert sorted(v.plot_titles) == sorted(TITLES.values())  # every panel drawn by Plotly, once scrolled to
+    # the first view is drawn before the rest: the last panel is far below the (2400 px) window at first
+    assert "plot-trajectory-top" in v.drawn_at_first and "plot-diagnostics" not in v.drawn_at_first
     assert v.section_ids[0] == "summary"
     assert v.pixel_std > 10 and v.distinct_colours > 200, (v.pixel_std, v.distinct_colours)
+
+
+def test_figures_are_drawn_when_scrolled_to_and_a_failing_one_is_caught(browser, tmp_path):
+    """Only the figures in the first view are drawn on load; the others as they are scrolled to; a figure that
+    fails (here: a typed array of an unknown dtype, which Plotly rejects) is reported as an error when it is reached."""
+    def figure(title):
+        return {"data": [{"type": "scatter", "x": [0, 1, 2], "y": [0, 1, 0]}],
+                "layout": {"title": {"text": title}, "height": 300}}
+
+    spacer = "<div style='height:3000px'></div>"  # pushes the next panel far below a 900 px window
+    panels = [Panel("first", "first", figure("first"), html=spacer), Panel("below", "below", figure("below"),
+                                                                             html=spacer),
+              Panel("broken", "broken", {"data": [{"type": "scatter", "x": {"dtype": "zz", "bdata": "AAAA"}, "y": [1]}],
+                                         "layout": {"height": 300}})]
+    page = tmp_path / "lazy.html"
+    page.write_text(build_page("lazy", "<p>summary</p>", panels))
+    v = browser(page, tmp_path, timeout_s=120, height=900)
+    assert v.drawn_at_first == ["plot-first"] and v.plots == ["plot-first", "plot-below", "plot-broken"]
+    assert v.plot_titles == ["first", "below"]  # drawn once scrolled to
+    assert v.rendered == "error" and any("dtype" in e for e in v.console_errors) and v.requests == []

@@ -195,8 +195,8 @@ def error_panel(data: ReportData) -> Panel:
         fig.add_trace(go.Scatter(x=shown, y=np.zeros(len(shown)), mode="markers", name="frame without depth",
                                  marker=dict(symbol="line-ns-open", size=12, color="#8c564b")), row=1, col=1)
     for k, (a, b) in enumerate(failed_tracking_spans(data)[:200]):
-        fig.add_vrect(x0=a, x1=b, fillcolor="#ff9896", opacity=0.35, line_width=0,
-                      annotation_text="tracking failed" if k == 0 else None)
+        label = {"annotation_text": "tracking failed"} if k == 0 else {}  # once (None would print "new text")
+        fig.add_vrect(x0=a, x1=b, fillcolor="#ff9896", opacity=0.35, line_width=0, **label)
     fig.update_yaxes(title_text="translation [m]", row=1, col=1)
     fig.update_yaxes(title_text="rotation [deg]", row=2, col=1)
     fig.update_xaxes(title_text="time [s]", row=2, col=1)

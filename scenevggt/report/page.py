@@ -61,12 +61,14 @@ function failed(err) {
     const figure = waiting.get(div);
     if (!figure) return queue;
     waiting.delete(div);
-    queue = queue.then(() => Plotly.newPlot(div, figure.data, figure.layout, {responsive: true, displaylogo: false}))
+    const drawn = queue.then(() => Plotly.newPlot(div, figure.data, figure.layout, {responsive: true,
+                                                                                    displaylogo: false}))
       .then(() => {
         document.getElementById(div).dataset.drawn = "ok";
         if (!waiting.size) document.body.dataset.allDrawn = "ok";
       });
-    return queue;
+    queue = drawn.catch(() => {});  // a figure that fails is reported (below), the next ones are still drawn
+    return drawn;
   };
   const near = div => {
     const box = document.getElementById(div).getBoundingClientRect();
