@@ -1,7 +1,7 @@
 """How big is a run's report page, and how long does writing it take?
 
     python benchmarks/report_speed.py [--cases 3000:300,10000:100] [--browser [--visits 3] [--window 1280x900]]
-                                      [--baseline-code DIR] [--json benchmarks/results/report_speed.json]
+                                      [--baseline-code DIR] [--work DIR] [--json benchmarks/results/report_speed.json]
 
 Each case FRAMES:POINTS renders a small recording (32x24 colour + depth + GT poses + GT objects/seats) of
 FRAMES frames, replays it through the tests' scripted pipeline (GT poses with a planted offset, POINTS map
@@ -12,7 +12,8 @@ frames), then times, in a fresh process each (imports and Plotly's bundle includ
 With --browser, each page is opened --visits times in headless Chromium (a fresh profile each time, in a
 window of --window pixels) and the medians are kept of: the time from navigation to the first view drawn
 (every figure within the window, body[data-rendered]: what "renders" means for a user), and the time until
-every figure is drawn, scrolling to each in turn (figures are drawn as they come near the window). Software
+every figure is drawn, scrolling to each in turn (figures are drawn as they come near the window), each with
+the CPU seconds the browser's processes spent (less swayed by the machine's other jobs than wall time). Software
 WebGL on this CPU-only machine: an upper bound for a desktop browser. With --baseline-code DIR (another
 checkout, e.g. main) that tree's `scenevggt report` writes the same run's page too, and the browser times both,
 visits interleaved, so before and after share the machine's load.
@@ -65,6 +66,9 @@ def browser_times(pages: dict[str, Path], d: Path, visits: int, window: tuple[in
     for name, vs in seen.items():
         out[name] = {"first_view_s": statistics.median(v.seconds for v in vs),
                      "all_drawn_s": statistics.median(v.all_seconds or v.seconds for v in vs),
+                     # CPU of the browser's processes: what the page costs, less swayed by the machine's other jobs
+                     "first_view_cpu_s": statistics.median(v.cpu_seconds for v in vs),
+                     "all_drawn_cpu_s": statistics.median(v.all_cpu_seconds or v.cpu_seconds for v in vs),
                      "first_view_runs_s": [v.seconds for v in vs], "all_drawn_runs_s": [v.all_seconds for v in vs],
                      "drawn_at_first": vs[0].plots if name == "baseline" else vs[0].drawn_at_first,
                      "console_errors": max(len(v.console_errors) for v in vs),
@@ -112,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             pages = {}
             for name, code in codes.items():
                 page = pages[name] = d / f"report{frames}-{'base' if name == 'baseline' else 'new'}.html"
-                wall, cpu = timed(["report", str(out), "--gt", str(rec), "-o", str(page)], code)
+                wall, cpu = timed(["report", str(out), "--gt", str(rec), "-o", str(page), "--force"], code)
                 rows.append({"code": name, "code_dir": str(code), "frames": frames, "map_points": frames * points,
                              "output_MB": out.stat().st_size / 1e6, "make_run_s": made, "eval_wall_s": eval_wall,
                              "eval_cpu_s": eval_cpu, "report_wall_s": wall, "report_cpu_s": cpu,
@@ -128,11 +132,12 @@ def main(argv: list[str] | None = None) -> int:
               f"median of {args.visits} visits (first view: figures in the window drawn; all: every figure drawn)")
     head = (f"{'code':>10}{'frames':>7}{'points':>9}{'out MB':>8}{'eval s':>8}{'eval CPU':>9}{'report s':>9}"
             f"{'rep CPU':>8}{'page MB':>8}")
-    print(head + (f"{'first s':>8}{'all s':>7}{'errors':>7}{'reqs':>5}" if args.browser else ""))
+    print(head + (f"{'first s':>8}{'CPU':>6}{'all s':>7}{'CPU':>6}{'errors':>7}{'reqs':>5}" if args.browser else ""))
     for r in rows:
         print(f"{r['code']:>10}{r['frames']:>7}{r['map_points']:>9}{r['output_MB']:>8.1f}{r['eval_wall_s']:>8.2f}"
               f"{r['eval_cpu_s']:>9.2f}{r['report_wall_s']:>9.2f}{r['report_cpu_s']:>8.2f}{r['page_MB']:>8.2f}"
-              + (f"{r['first_view_s']:>8.2f}{r['all_drawn_s']:>7.2f}{r['console_errors']:>7}{r['requests']:>5}"
+              + (f"{r['first_view_s']:>8.2f}{r['first_view_cpu_s']:>6.2f}{r['all_drawn_s']:>7.2f}"
+                 f"{r['all_drawn_cpu_s']:>6.2f}{r['console_errors']:>7}{r['requests']:>5}"
                  if args.browser else ""))
     targets = {}
     for r in (r for r in rows if r["code"] == "this tree"):
