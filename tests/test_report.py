@@ -18,7 +18,7 @@ from scenevggt.cli import main
 from scenevggt.report import load_report_data, run_report_html
 from scenevggt.report.data import ReportData
 from scenevggt.report.figures import TITLES, Panel
-from scenevggt.report.page import build_page
+from scenevggt.report.page import build_page, eager_factory, plotly_bundle
 from scenevggt.report.subsample import MAX_MAP_POINTS_3D, MAX_MAP_POINTS_TOP, MAX_POSES, even_indices
 
 
@@ -63,6 +63,17 @@ def test_page_is_self_contained_deterministic_and_holds_every_panel(scripted):
     for text in ("out.mcap", "in.mcap", "weights digest", "code version", "free-seat precision (safety)",
                  "free-seat recall (usefulness)", "&gt;= 0.99", "configuration"):
         assert text in page, text
+
+
+def test_the_page_carries_plotlys_own_bundle_with_only_its_factory_parenthesised():
+    from plotly.offline import get_plotlyjs
+
+    js = get_plotlyjs()
+    carried = gzip.decompress(base64.b64decode(plotly_bundle())).decode()
+    assert len(carried) == len(js) + 2  # two parentheses added, nothing else changed
+    opened, closed = carried.index("this, (() => {") + 6, carried.rindex("})));") + 1
+    assert carried[:opened] + carried[opened + 1:closed] + carried[closed + 1:] == js
+    assert eager_factory("var x = 1;") == "var x = 1;"  # a bundle of another shape is left as it is
 
 
 def test_without_ground_truth_the_panels_that_need_it_are_left_out_with_a_note(scripted):

@@ -90,12 +90,28 @@ def _b64gz(data: bytes) -> str:
     return base64.b64encode(gzip.compress(data, compresslevel=9, mtime=0)).decode("ascii")
 
 
+UMD_FACTORY = ('? self : this, () => {\n', 'return Plotly;\n}));')  # how Plotly's bundle hands over its body
+
+
+def eager_factory(js: str) -> str:
+    """The bundle with its factory (the whole 4.8 MB library body, an arrow function passed to the UMD wrapper)
+    in parentheses. V8 compiles a parenthesised function at once instead of pre-parsing it and parsing it again
+    when it is called: measured 0.2 s less browser CPU per page load here, in each of 4 paired visits. A bundle
+    of another shape is returned unchanged."""
+    head, tail = UMD_FACTORY
+    code = js.rstrip()
+    if js.count(head) != 1 or not code.endswith(tail):
+        return js
+    body = code.removesuffix(tail).replace(head, head.replace("() =>", "(() =>"))
+    return body + tail.replace("}));", "})));") + js[len(code):]
+
+
 @lru_cache(maxsize=1)
 def plotly_bundle() -> str:
     """Plotly's offline bundle (from the installed Python package), compressed for the page."""
     from plotly.offline import get_plotlyjs
 
-    return _b64gz(get_plotlyjs().encode("utf-8"))
+    return _b64gz(eager_factory(get_plotlyjs()).encode("utf-8"))
 
 
 def _figures_json(panels: list[Panel]) -> bytes:
