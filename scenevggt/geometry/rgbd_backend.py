@@ -16,7 +16,7 @@ import numpy as np
 
 from data_schemas.records import Frame
 
-from scenevggt.block_types import ListPrediction
+from scenevggt.block_types import ListPrediction, TrackResult
 from .config import GeometryConfig
 from .flow_tracks import track_points
 from .rgbd_odometry import downsample
@@ -83,7 +83,7 @@ class RGBDBackend:
         intrinsics = [f.intrinsics for f in frames]
         rgbs = [f.rgb for f in frames]
 
-        def track(query_points: np.ndarray):
+        def track(query_points: np.ndarray) -> TrackResult:
             import cv2
 
             greys = [cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY) for rgb in rgbs]

@@ -7,6 +7,7 @@ large gaps still converge; a colour frame without depth is registered by photome
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from .determinism import open3d_single_thread
 class OdometryImage:
     """An RGB-D image prepared for Open3D at the working resolution."""
 
-    rgbd: object  # open3d.t.geometry.RGBDImage
+    rgbd: Any  # open3d.t.geometry.RGBDImage
     intrinsics: CameraIntrinsics
     rgb: np.ndarray | None = None  # the uint8 colour it was made from
     depth: np.ndarray | None = None  # the depth (metres, NaN invalid) it was made from
@@ -39,6 +40,8 @@ class StoredImage:
 
     @staticmethod
     def of(image: OdometryImage) -> "StoredImage":
+        if image.rgb is None or image.depth is None:
+            raise ValueError("an odometry image made without `wrap` has no arrays to store")
         z = np.nan_to_num(image.depth, nan=0.0) * _STORED_DEPTH_SCALE
         units = np.clip(np.rint(z), 0, np.iinfo(np.uint16).max).astype(np.uint16)
         return StoredImage(np.asarray(image.rgb, dtype=np.uint8), units, image.intrinsics)
@@ -76,27 +79,28 @@ def downsample(rgb: np.ndarray, depth: np.ndarray | None, intrinsics: CameraIntr
 def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryImage:
     """Colour (uint8) and depth (metres, NaN invalid) as an Open3D RGB-D image."""
     import open3d as o3d
+    import open3d.core as o3c
 
     colour = np.ascontiguousarray(rgb, dtype=np.float32) / np.float32(255.0)
     z = np.ascontiguousarray(np.nan_to_num(depth, nan=0.0), dtype=np.float32)
-    image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3d.core.Tensor(colour)),
-                                     o3d.t.geometry.Image(o3d.core.Tensor(z)))
+    image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3c.Tensor(colour)),
+                                     o3d.t.geometry.Image(o3c.Tensor(z)))
     return OdometryImage(image, K, np.asarray(rgb, dtype=np.uint8), np.asarray(depth, dtype=np.float32))
 
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
              method: str = "hybrid", iterations: tuple[int, ...] = (30, 20, 10, 5), depth_max: float = 6.0,
-             min_fitness: float = 0.3, loss=None) -> OdometryOutcome:
+             min_fitness: float = 0.3, loss: Any = None) -> OdometryOutcome:
     """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess."""
-    import open3d as o3d
+    import open3d.core as o3c
     from open3d.t.pipelines import odometry
 
     methods = {"hybrid": odometry.Method.Hybrid, "point_to_plane": odometry.Method.PointToPlane,
                "intensity": odometry.Method.Intensity}
     criteria = [odometry.OdometryConvergenceCriteria(int(i)) for i in iterations]
     # Open3D's transformation maps source-camera points into the target camera: the inverse pose.
-    init = o3d.core.Tensor(np.linalg.inv(init_T_source_target), o3d.core.float64)
-    K = o3d.core.Tensor(source.intrinsics.K, o3d.core.float64)
+    init = o3c.Tensor(np.linalg.inv(init_T_source_target), o3c.float64)
+    K = o3c.Tensor(source.intrinsics.K, o3c.float64)
     try:
         with open3d_single_thread():
             result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, init, 1.0, float(depth_max),
@@ -127,11 +131,11 @@ def register_colour_only(source: OdometryImage, rgb: np.ndarray, K: CameraIntrin
 def information_matrix(source: OdometryImage, target: OdometryImage, T_target_source: np.ndarray,
                        max_distance: float, depth_max: float = 6.0) -> np.ndarray:
     """6x6 information of a registration (Open3D's point-to-point correspondence count form), for pose graphs."""
-    import open3d as o3d
+    import open3d.core as o3c
     from open3d.t.pipelines import odometry
 
-    K = o3d.core.Tensor(source.intrinsics.K, o3d.core.float64)
-    T = o3d.core.Tensor(np.asarray(T_target_source, dtype=np.float64), o3d.core.float64)
+    K = o3c.Tensor(source.intrinsics.K, o3c.float64)
+    T = o3c.Tensor(np.asarray(T_target_source, dtype=np.float64), o3c.float64)
     with open3d_single_thread():
         info = odometry.compute_odometry_information_matrix(source.rgbd.depth, target.rgbd.depth, K, T,
                                                             float(max_distance), 1.0, float(depth_max))

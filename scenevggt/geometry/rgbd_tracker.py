@@ -43,6 +43,10 @@ class TrackerSettings:
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
+#: A depth frame's raw inputs, kept while its re-timing awaits a better velocity: rgb, depth, K, t_colour, t_depth.
+Capture = tuple[np.ndarray, np.ndarray, CameraIntrinsics, int, int]
+
+
 @dataclass
 class TrackedFrame:
     T_world_camera: np.ndarray
@@ -72,7 +76,7 @@ class KeyframeTracker:
         self.keyframe: tuple[OdometryImage, np.ndarray] | None = None  # image, pose
         self.since_keyframe = 0
         self.reference_fitness: float | None = None  # fitness of the first registration against the keyframe
-        self.keyframe_capture: tuple | None = None
+        self.keyframe_capture: Capture | None = None
         self.keyframe_time = 0
         self.previous: tuple[OdometryImage | None, np.ndarray, int] | None = None  # image, pose, t_ns
         self.last_depth: tuple[OdometryImage, np.ndarray] | None = None
@@ -83,6 +87,7 @@ class KeyframeTracker:
         self._correction: np.ndarray | None = None  # set when the last keyframe's pose was corrected by the graph
 
     def _guess(self, t_ns: int) -> np.ndarray:
+        assert self.previous is not None
         _, T_prev, t_prev = self.previous
         return T_prev @ self.velocity.motion_over((t_ns - t_prev) * 1e-9)
 
@@ -112,6 +117,7 @@ class KeyframeTracker:
     def track(self, rgb: np.ndarray, depth: np.ndarray | None, K: CameraIntrinsics, t_colour_ns: int,
               t_depth_ns: int | None = None) -> TrackedFrame:
         """Pose at the colour instant. `rgb`/`depth` at the working resolution of K (depth NaN invalid)."""
+        image: OdometryImage | None
         if self.previous is None:
             if depth is None:
                 result = TrackedFrame(np.eye(4), "first", 0.0)
@@ -134,6 +140,7 @@ class KeyframeTracker:
             image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
             capture = (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None
             result, image = self._track_rgbd(image, guess, t_colour_ns, capture)
+        assert self.previous is not None
         _, T_prev, t_prev = self.previous
         if self._correction is not None:  # the velocity is the motion, not the loop correction
             T_prev = self._correction @ T_prev
@@ -156,7 +163,7 @@ class KeyframeTracker:
             return TrackedFrame(guess, "failed", out.fitness)
         return TrackedFrame(T_source @ out.T_source_target, "colour_only", out.fitness)
 
-    def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: tuple | None = None) -> None:
+    def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: Capture | None = None) -> None:
         self.keyframe = (image, pose)
         self.keyframe_serial += 1
         self.keyframe_time = t_ns
@@ -170,6 +177,7 @@ class KeyframeTracker:
         Its depth was moved with the velocity known before it (none at all for the first frame); the
         registration of the following frame measures the motion around it, which is what the shift needs.
         """
+        assert self.keyframe_capture is not None and self.keyframe is not None
         rgb, depth, K, t_colour_ns, t_depth_ns = self.keyframe_capture
         self.keyframe_capture = None
         image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns, velocity)
@@ -184,7 +192,7 @@ class KeyframeTracker:
             self.keyframe = (image, corrected)
 
     def _track_rgbd(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
-                    capture: tuple | None = None) -> tuple[TrackedFrame, OdometryImage]:
+                    capture: Capture | None = None) -> tuple[TrackedFrame, OdometryImage]:
         """The frame's pose and its image (re-timed when the keyframe was)."""
         s = self.s
         if self.keyframe is None:  # the sequence started with colour-only frames
@@ -195,6 +203,7 @@ class KeyframeTracker:
         if self.reference_fitness is None and pose is not None:
             if self.keyframe_capture is not None or capture is not None:
                 # Re-time both depths with the motion just measured from the keyframe, and align again.
+                assert self.keyframe is not None
                 velocity = Velocity.between(self.keyframe[1], pose, (t_ns - self.keyframe_time) * 1e-9)
                 if self.keyframe_capture is not None:
                     self._refresh_keyframe(velocity)
@@ -204,6 +213,7 @@ class KeyframeTracker:
             self.reference_fitness = fitness
             self.graph.set_reference_fitness(self.keyframe_serial, fitness)
         weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
+        assert self.previous is not None and self.keyframe is not None
         prev_image, T_prev, _ = self.previous
         if weak and prev_image is not None and prev_image is not self.keyframe[0]:
             alt, alt_fitness = self._align((prev_image, T_prev), image, guess)
