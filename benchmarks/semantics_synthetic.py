@@ -1,14 +1,23 @@
 """Semantic targets on the synthetic scene, through the real pipeline (FrameSource -> build_pipeline).
 
     python benchmarks/semantics_synthetic.py [--input S.mcap | --frames 300] [--sizes 320x240,640x480]
-        [--seeds 0,1,2] [--backend rgbd] [--oracle] [--mask-bleed PX] [--depth-noise S]
+        [--seeds 0,1,2] [--sensor kinect|ideal] [--masks noisy|exact] [--poses rgbd|gt] [--backend rgbd]
+        [--mask-bleed PX] [--depth-noise S]
 
-Per run (one rendered scene per seed and size): ID switches of static objects, false removals (a
-"removed" event for an object that never changed), the latency of each scripted change (blocks from
-"old place back in view" to the old id REMOVED), free-seat agreement over blocks with a chair in view,
-and the share of block time spent in the semantic stage. `--mask-bleed` dilates the recorded masks by
-that many pixels (at 320x240; scaled with the width) so their edges carry background depth, as a real
-segmenter's do. Prints a table and writes benchmarks/results/semantics_synthetic.json.
+The scene is rendered as `scenevggt synth` / the demo render it by default: the Kinect-like sensor model
+and noisy instance masks (a real segmenter's misses, flicker, boundaries, class confusion, false
+positives). `--poses gt` replays it with the recording's ground-truth poses and its recorded depth
+(scenevggt.semantics.oracle_pipeline), so whatever fails there is the semantic stage's; `--poses rgbd`
+runs the real pipeline with the geometry backend.
+
+Per run (one rendered scene per seed and size): GT objects found (covered by some output id) and output
+ids linked to no GT object; ID switches of static objects; false removals (a "removed" event for an
+object that never changed); the latency of each scripted change (blocks from "old place back in view"
+to the old id REMOVED); free-seat answers right per GT chair in view (and whole blocks right, and the
+free-seat precision: of the seats called free, the share that are a free chair); the share of block time
+spent in the semantic stage. Output ids are linked to GT objects through the pixels, so no trajectory
+alignment is involved. `--mask-bleed` dilates the recorded masks by that many pixels (at 320x240; scaled
+with the width). Prints a table and writes benchmarks/results/semantics_synthetic.json.
 """
 
 from __future__ import annotations
@@ -62,7 +71,7 @@ def run_one(path: str, args) -> dict:
     if args.keyframes:
         config.geometry.keyframes = args.keyframes
     segmenter = BleedingSegmenter(RecordedSegmenter(), args.mask_bleed) if args.mask_bleed > 0 else None
-    if args.oracle:
+    if args.poses == "gt":
         from scenevggt.semantics.oracle_pipeline import OraclePipeline
 
         pipeline = OraclePipeline(config)
@@ -90,6 +99,8 @@ def run_one(path: str, args) -> dict:
             "seat_free_precision": (score.seat_free_called_right / score.seat_free_called
                                     if score.seat_free_called else None),
             "seat_free_recall": score.seat_free_found / score.seat_free_gt if score.seat_free_gt else None,
+            "gt_objects": score.gt_objects, "found": score.gt_objects_found, "unlinked": score.unlinked_outputs,
+            "seat_chairs": score.seat_chairs, "seat_chairs_right": score.seat_chairs_right,
             "semantic_share": sem / total if total else None,
             "objects_max": max((d.get("semantics.objects", 0) for d in diags), default=0)}
 
@@ -111,9 +122,12 @@ def main(argv=None) -> int:
     p.add_argument("--sizes", default="320x240,640x480")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument("--depth-noise", type=float, default=None, help="relative depth noise of the rendered scene")
+    p.add_argument("--sensor", choices=["kinect", "ideal"], default="kinect", help="the scene's sensor model")
+    p.add_argument("--masks", choices=["noisy", "exact"], default="noisy", help="the scene's recorded masks")
+    p.add_argument("--poses", choices=["rgbd", "gt"], default="rgbd",
+                   help="rgbd: the geometry backend's poses; gt: the recording's ground truth (semantics alone)")
     p.add_argument("--mask-bleed", type=float, default=0.0, help="dilate masks by this many px (at 320 wide)")
     p.add_argument("--backend", default="rgbd")
-    p.add_argument("--oracle", action="store_true", help="GT geometry instead of the backend (semantics alone)")
     p.add_argument("--block-size", type=int, default=None)
     p.add_argument("--keyframes", type=int, default=None)
     p.add_argument("--label", default="", help="tag stored with the results (e.g. before / after)")
@@ -130,8 +144,9 @@ def main(argv=None) -> int:
             for seed in (int(s) for s in args.seeds.split(",")):
                 runs.append(({"size": f"{w}x{h}", "seed": seed}, None, (w, h, seed)))
     rows = []
-    print(f"{'run':18s} {'blocks':>6s} {'idsw':>5s} {'merge':>5s} {'falserm':>7s} {'latency':>14s} "
-          f"{'seats':>10s} {'sem%':>6s}", flush=True)
+    print(f"poses {args.poses}, sensor {args.sensor}, masks {args.masks}, {args.frames} frames")
+    print(f"{'run':14s} {'blocks':>6s} {'found':>6s} {'unlnk':>5s} {'idsw':>4s} {'merge':>5s} {'falserm':>7s} "
+          f"{'latency':>11s} {'chairs ok':>13s} {'blocks ok':>10s} {'freeprec':>8s} {'sem%':>5s}", flush=True)
     for key, path, spec in runs:
         tmp = None
         if path is None:
@@ -142,23 +157,30 @@ def main(argv=None) -> int:
             tmp = tempfile.TemporaryDirectory()
             path = os.path.join(tmp.name, "synthetic.mcap")
             generate_synthetic_mcap(path, SynthConfig(seed=seed, frames=args.frames, width=w, height=h,
-                                                      depth_noise=args.depth_noise))
+                                                      depth_noise=args.depth_noise, sensor=args.sensor,
+                                                      masks=args.masks))
         r = {**key, **run_one(path, args)}
         rows.append(r)
         name = key.get("input") or f"{key['size']} s{key['seed']}"
         share = "-" if r["semantic_share"] is None else f"{100 * r['semantic_share']:.1f}"
-        print(f"{name:18s} {r['blocks']:6d} {r['id_switches_static']:5d} {r['merges']:5d} {r['false_removals']:7d} "
-              f"{_latency(r['changes']):>14s} {100 * r['seat_agreement']:5.1f}%/{r['seat_blocks']:<3d} "
-              f"{share:>6s}", flush=True)
+        chairs = f"{100 * r['seat_chairs_right'] / max(1, r['seat_chairs']):5.1f}%/{r['seat_chairs']:<3d}"
+        prec = "-" if r["seat_free_precision"] is None else f"{r['seat_free_precision']:.2f}"
+        print(f"{name:14s} {r['blocks']:6d} {r['found']:3d}/{r['gt_objects']:<2d} {r['unlinked']:5d} "
+              f"{r['id_switches_static']:4d} {r['merges']:5d} {r['false_removals']:7d} {_latency(r['changes']):>11s} "
+              f"{chairs:>13s} {100 * r['seat_agreement']:5.1f}%/{r['seat_blocks']:<3d} {prec:>8s} {share:>5s}",
+              flush=True)
         if tmp is not None:
             tmp.cleanup()
     lat = [c["latency_blocks"] for r in rows for c in r["changes"]]
     print(f"total: ID switches {sum(r['id_switches_static'] for r in rows)}, false removals "
           f"{sum(r['false_removals'] for r in rows)}, changes within 2 blocks "
-          f"{sum(1 for v in lat if v is not None and 0 <= v <= 2)}/{len(lat)}, seat agreement mean "
-          f"{100 * np.mean([r['seat_agreement'] for r in rows]):.1f}%")
+          f"{sum(1 for v in lat if v is not None and 0 <= v <= 2)}/{len(lat)}, chairs in view answered right "
+          f"{100 * sum(r['seat_chairs_right'] for r in rows) / max(1, sum(r['seat_chairs'] for r in rows)):.1f}%, "
+          f"blocks right {100 * np.mean([r['seat_agreement'] for r in rows]):.1f}%, max semantic share "
+          f"{100 * max((r['semantic_share'] or 0) for r in rows):.1f}%")
     os.makedirs(os.path.dirname(args.json), exist_ok=True)
-    out = {"label": args.label, "frames": args.frames, "backend": args.backend, "oracle": args.oracle,
+    out = {"label": args.label, "frames": args.frames, "backend": args.backend, "poses": args.poses,
+           "sensor": args.sensor, "masks": args.masks,
            "mask_bleed": args.mask_bleed, "depth_noise": args.depth_noise, "runs": rows}
     tmp_json = args.json + ".tmp"
     with open(tmp_json, "w") as f:

@@ -65,6 +65,8 @@ class SeatBlockCounts:
     free_called_right: int  # ... that are a GT chair which is free (safety)
     free_gt: int  # GT-free chairs in view
     free_found: int  # ... that we call free (usefulness)
+    chairs: int = 0  # GT chairs in view
+    chairs_right: int = 0  # ... whose answer is right: our status is GT's, or GT-occupied and not answered
 
 
 def seat_block_counts(ours: list[SeatAnswer], gt: list[SeatAnswer], visible_gt_chairs: set[int],
@@ -88,8 +90,10 @@ def seat_block_counts(ours: list[SeatAnswer], gt: list[SeatAnswer], visible_gt_c
             ours_by_gt.setdefault(g, s.status)
     gt_free = {c for c in visible_gt_chairs if gt_status.get(c) == "free"}
     our_free = {c for c in visible_gt_chairs if ours_by_gt.get(c) == "free"}
+    right = sum(1 for c in visible_gt_chairs if ours_by_gt.get(c) == gt_status.get(c)
+                or (gt_status.get(c) == "occupied" and c not in ours_by_gt))
     return SeatBlockCounts(called == called_right and gt_free == our_free, called, called_right, len(gt_free),
-                           len(gt_free & our_free))
+                           len(gt_free & our_free), len(visible_gt_chairs), right)
 
 
 def state_of(objects: list[ObjectState], object_id: int) -> str | None:
@@ -154,6 +158,11 @@ class SyntheticScore(FreeSeatRates):
     seat_free_gt: int = 0
     seat_free_found: int = 0
     false_removals: list[tuple[int, int, int]] = field(default_factory=list)  # (block, output id, GT id)
+    gt_objects: int = 0  # GT objects of the scene that were ever in an instance image
+    gt_objects_found: int = 0  # ... that some output id covered
+    unlinked_outputs: int = 0  # output ids never linked to a GT object (false positives, or spread over several)
+    seat_chairs: int = 0  # (block, GT chair in view) pairs ...
+    seat_chairs_right: int = 0  # ... answered right (see seat_block_counts)
 
     @property
     def seat_agreement(self) -> float:
@@ -201,10 +210,21 @@ class SyntheticScorer:
         self.seat_checks: list[tuple[list[SeatAnswer], list[SeatAnswer], set[int]]] = []
         self.seat_blocks_checked: list[int] = []
         self.removal_events: list[tuple[int, int]] = []  # (block, output id) of every "removed" event
+        self.gt_seen: set[int] = set()  # GT object ids ever in an instance image
+        self.outputs_seen: set[int] = set()
 
     def add_block(self, out: BlockOutput, gt_frames: list[GroundTruthFrame]) -> None:
         for f, ids in zip(gt_frames, out.instance_ids):
-            self.links.add_frame(ids, f.instance_ids)
+            gt_ids = f.instance_ids
+            if f.objects:  # a noisy segmenter's false-positive blobs carry ids that are no GT object
+                known = np.array(sorted(o.object_id for o in f.objects), dtype=np.int64)
+                present = np.flatnonzero(np.bincount(gt_ids.ravel()))
+                if not np.isin(present[present > 0], known).all():
+                    gt_ids = np.where(np.isin(gt_ids, known), gt_ids, 0)
+                self.gt_seen.update(int(v) for v in np.flatnonzero(np.bincount(gt_ids.ravel())) if v > 0)
+            if ids is not None:
+                self.outputs_seen.update(int(v) for v in np.flatnonzero(np.bincount(ids.ravel())) if v > 0)
+            self.links.add_frame(ids, gt_ids)
             self.frame_ts.append(f.timestamp_ns)
         for i, e in enumerate(self.events):
             place = _old_place(e)
@@ -248,7 +268,11 @@ class SyntheticScorer:
         return SyntheticScore(links.id_switches(static), links.merges(), changes, len(self.seat_checks),
                               sum(c.agrees for c in counts), failed, sum(c.free_called for c in counts),
                               sum(c.free_called_right for c in counts), sum(c.free_gt for c in counts),
-                              sum(c.free_found for c in counts), false_removals=false)
+                              sum(c.free_found for c in counts), false_removals=false,
+                              gt_objects=len(self.gt_seen), gt_objects_found=len(self.gt_seen & set(links.outputs_of)),
+                              unlinked_outputs=len(self.outputs_seen - set(links.gts_of)),
+                              seat_chairs=sum(c.chairs for c in counts),
+                              seat_chairs_right=sum(c.chairs_right for c in counts))
 
 
 def ground_truth_channels(path) -> tuple[dict[int, list[ObjectState]], dict[int, list[SeatAnswer]], list]:

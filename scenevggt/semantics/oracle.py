@@ -16,8 +16,11 @@ from scenevggt.block_types import BlockGeometry, TrackResult
 
 
 def depth_at_colour(frame: Frame) -> np.ndarray:
-    """The frame's depth resampled to the colour resolution (nearest; NaN and 0 stay invalid)."""
+    """The frame's depth resampled to the colour resolution (nearest; NaN and 0 stay invalid); all NaN for a
+    colour frame without depth (a realistic sensor drops some)."""
     h, w = frame.rgb.shape[:2]
+    if frame.depth is None:
+        return np.full((h, w), np.nan, np.float32)
     d = frame.depth.astype(np.float32)
     d = np.where(np.isfinite(d) & (d > 0), d, np.nan).astype(np.float32)
     if d.shape != (h, w):
