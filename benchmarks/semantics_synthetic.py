@@ -132,6 +132,8 @@ def main(argv=None) -> int:
     p.add_argument("--keyframes", type=int, default=None)
     p.add_argument("--label", default="", help="tag stored with the results (e.g. before / after)")
     p.add_argument("--progress", action="store_true")
+    p.add_argument("--scene-cache", metavar="DIR",
+                   help="keep the rendered scenes in DIR and reuse them (named by size, seed, sensor, masks, frames)")
     p.add_argument("--json", default=os.path.join(os.path.dirname(__file__), "results", "semantics_synthetic.json"))
     args = p.parse_args(argv)
 
@@ -154,11 +156,17 @@ def main(argv=None) -> int:
             from converters.synthetic.write_mcap import generate_synthetic_mcap
 
             w, h, seed = spec
-            tmp = tempfile.TemporaryDirectory()
-            path = os.path.join(tmp.name, "synthetic.mcap")
-            generate_synthetic_mcap(path, SynthConfig(seed=seed, frames=args.frames, width=w, height=h,
-                                                      depth_noise=args.depth_noise, sensor=args.sensor,
-                                                      masks=args.masks))
+            name = f"{w}x{h}_s{seed}_{args.sensor}_{args.masks}_{args.frames}_dn{args.depth_noise}.mcap"
+            if args.scene_cache:
+                os.makedirs(args.scene_cache, exist_ok=True)
+                path = os.path.join(args.scene_cache, name)
+            else:
+                tmp = tempfile.TemporaryDirectory()
+                path = os.path.join(tmp.name, name)
+            if not os.path.exists(path):
+                generate_synthetic_mcap(path, SynthConfig(seed=seed, frames=args.frames, width=w, height=h,
+                                                          depth_noise=args.depth_noise, sensor=args.sensor,
+                                                          masks=args.masks))
         r = {**key, **run_one(path, args)}
         rows.append(r)
         name = key.get("input") or f"{key['size']} s{key['seed']}"

@@ -112,12 +112,24 @@ def test_moved_pairs_a_removed_object_with_a_same_class_newcomer():
     old.last_seen_ns = 10
     update_unobserved(mem, set(), [view(5.0)] * 10, DecayRules(), 50)
     assert old.state == "REMOVED"
-    other_class = mem.create("handbag", cube((1.5, 0, 3.0)), np.array([[1.5, 0, 3.0]], np.float32), 40, 40, 1)
+    other_class = mem.create("person", cube((1.5, 0, 3.0)), np.array([[1.5, 0, 3.0]], np.float32), 40, 40, 1)
     new = mem.create("backpack", cube((1.5, 0, 3.0)), np.array([[1.5, 0, 3.0]], np.float32), 40, 40, 1)
     events = pair_moved(mem, DecayRules(), 60)
     assert [(e.kind, e.object_id) for e in events] == [("moved", old.object_id)]
     assert old.moved_to == new.object_id and other_class.moved_from is None
     assert pair_moved(mem, DecayRules(), 70) == []  # reported once
+
+
+def test_moved_pairs_across_a_confusable_class_only():
+    """A backpack the segmenter calls "handbag" at its new place is still the backpack that moved."""
+    for families, paired in ((None, True), ((), False)):
+        rules = DecayRules() if families is None else DecayRules(families=families)
+        mem, old = memory_with("backpack", (0, 0, 3.0))
+        old.last_seen_ns = 10
+        update_unobserved(mem, set(), [view(5.0)] * 10, rules, 50)
+        new = mem.create("handbag", cube((1.5, 0, 3.0)), np.array([[1.5, 0, 3.0]], np.float32), 40, 40, 1)
+        assert [e.kind for e in pair_moved(mem, rules, 60)] == (["moved"] if paired else [])
+        assert (old.moved_to == new.object_id) is paired
 
 
 def test_point_sets_are_capped_deterministically():

@@ -43,7 +43,10 @@ def test_reentering_object_merges_and_different_class_or_far_one_is_refused():
     params = ReidParams()
     back = _cand("chair", [2.0, 0.1, 0.45])
     assert match_score(back, _target(1, "chair", [2.0, 0.0, 0.45]), params)[0]
-    assert not match_score(back, _target(2, "couch", [2.0, 0.0, 0.45]), params)[0]  # class must agree
+    assert not match_score(back, _target(2, "backpack", [2.0, 0.0, 0.45]), params)[0]  # class must agree
+    # ... up to the confusions a segmenter makes: a "couch" there is the chair, unless families are off
+    assert match_score(back, _target(2, "couch", [2.0, 0.0, 0.45]), params)[0]
+    assert not match_score(back, _target(2, "couch", [2.0, 0.0, 0.45]), ReidParams(families=()))[0]
     assert not match_score(back, _target(3, "chair", [3.0, 0.0, 0.45]), params)[0]  # 1 m away: a different chair
 
 

@@ -119,3 +119,13 @@ def test_erosion_keeps_small_masks_and_drops_noise():
     assert [m.class_name for m in out] == ["chair", "handbag"]
     assert out[0].area == 18 * 18  # eroded by one pixel each side
     assert out[1].area == 36  # eroding would leave 16 < 30: kept whole
+
+
+def test_mutual_assignment_lets_a_confusable_class_join():
+    """A mask labelled "couch" joins the chair tracklet its points land on when chair/couch form a family."""
+    from scenevggt.memory.class_families import CONFUSABLE
+
+    votes = np.array([[12, 0]])
+    assert mutual_assignment(votes, ["couch"], ["chair", "backpack"], families=CONFUSABLE).tolist() == [0]
+    assert mutual_assignment(votes, ["couch"], ["chair", "backpack"]).tolist() == [-1]  # exact classes only
+    assert mutual_assignment(np.array([[0, 12]]), ["handbag"], ["chair", "backpack"], families=CONFUSABLE).tolist() == [1]

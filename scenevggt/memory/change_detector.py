@@ -25,6 +25,7 @@ import numpy as np
 
 from data_schemas.records import CameraIntrinsics, ChangeEvent
 
+from .class_families import CONFUSABLE, Families, family
 from .memory_object import RECENT, REMOVED, RETAINED, MemoryObject
 from .object_memory import ObjectMemory
 from .visibility import object_visibility
@@ -61,6 +62,7 @@ class DecayRules:
     pose_sigma_deg: float = 0.0  # ... and, with the translation, turned into a pixel radius for the mask test
     min_absence_share: float = 0.0  # a miss needs visible / in-view points >= this (evidence over the area)
     max_block_decay: float = 1.0  # confidence one block can take away at most
+    families: Families = CONFUSABLE  # a mask of a confusable class (a "couch" over a chair) sees the object
 
     def pixel_radius(self, fx: float, depth_m: float) -> int:
         """How far (px) the pose uncertainty can move an object's projection at this depth."""
@@ -70,11 +72,14 @@ class DecayRules:
         return int(np.ceil(max(0.0, r)))
 
 
-def _class_mask(view: FrameView, class_name: str, radius_px: int, cache: dict) -> np.ndarray | None:
-    """Pixels within `radius_px` of a mask of this class in this view (cached per view, class and radius)."""
-    key = (view.timestamp_ns, id(view.labels), class_name, radius_px)
+def _class_mask(view: FrameView, class_name: str, radius_px: int, cache: dict,
+                families: Families = ()) -> np.ndarray | None:
+    """Pixels within `radius_px` of a mask of this class's family in this view (cached per view, family and
+    radius)."""
+    fam = family(class_name, families)
+    key = (view.timestamp_ns, id(view.labels), fam, radius_px)
     if key not in cache:
-        same = np.array([False] + [c == class_name for c in view.label_classes])  # label 0 = background
+        same = np.array([False] + [family(c, families) == fam for c in view.label_classes])  # 0 = background
         if not same.any():
             cache[key] = None
         else:
@@ -87,12 +92,12 @@ def _class_mask(view: FrameView, class_name: str, radius_px: int, cache: dict) -
 
 
 def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.ndarray, overlap: float,
-                      radius_px: int = 0, cache: dict | None = None) -> bool:
+                      radius_px: int = 0, cache: dict | None = None, families: Families = ()) -> bool:
     """A same-class mask (even an untracked one) covers enough of the object's visible projection, up to
     `radius_px` (the projection's uncertainty under pose error)."""
     if view.labels is None or view.label_classes is None or len(u) == 0:
         return False
-    img = _class_mask(view, obj.class_name, radius_px, {} if cache is None else cache)
+    img = _class_mask(view, obj.class_name, radius_px, {} if cache is None else cache, families)
     if img is None:
         return False
     return float(img[v, u].mean()) >= overlap
@@ -118,7 +123,8 @@ def check_block(obj: MemoryObject, views: list[FrameView], rules: DecayRules, ca
         out.in_view = True
         radius = rules.pixel_radius(view.intrinsics.fx, vis.median_depth)
         if rules.untracked_counts_as_detection and _detected_by_mask(obj, view, vis.visible_u, vis.visible_v,
-                                                                     rules.association_overlap, radius, cache):
+                                                                     rules.association_overlap, radius, cache,
+                                                                     rules.families):
             out.seen_untracked_ns.append(view.timestamp_ns)
             continue
         if vis.f_vis <= rules.tau_vis or vis.f_vis < rules.min_absence_share or (
@@ -177,7 +183,8 @@ def pair_moved(memory: ObjectMemory, rules: DecayRules, now_ns: int) -> list[Cha
             continue
         best, best_d = None, np.inf
         for new in memory.live():
-            if (new is old or new.class_name != old.class_name or new.state == REMOVED or new.moved_from is not None
+            if (new is old or family(new.class_name, rules.families) != family(old.class_name, rules.families)
+                    or new.state == REMOVED or new.moved_from is not None
                     or new.first_seen_ns <= old.last_seen_ns):
                 continue
             d = float(np.linalg.norm(new.position - old.position))

@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .class_families import majority
 from .robust_box import robust_box
 
 RECENT, RETAINED, REMOVED = "RECENT", "RETAINED", "REMOVED"
@@ -26,7 +27,15 @@ class MemoryObject:
     moved_to: int | None = None  # set once a "moved" event paired this (removed) object with a newcomer
     moved_from: int | None = None  # set on the newcomer of such a pair
     observed_frames: list[int] = field(default_factory=list)  # frame times it was observed (bounded, newest last)
+    class_votes: dict[str, float] = field(default_factory=dict)  # summed mask scores per class it was seen as
     MAX_OBSERVED_FRAMES = 512
+
+    def vote_class(self, votes: dict[str, float]) -> None:
+        """Add observations' class votes; the object is what most of them say (a chair called "couch" in a few
+        frames stays a chair; ties keep the current class)."""
+        for name, v in votes.items():
+            self.class_votes[name] = self.class_votes.get(name, 0.0) + float(v)
+        self.class_name = majority(self.class_votes, self.class_name)
 
     def note_observed(self, timestamps: list[int]) -> None:
         """Remember when it was seen: two objects seen in the same frame are two objects (never merged)."""

@@ -62,6 +62,7 @@ class ObjectMemory:
         keep.first_seen_ns = min(keep.first_seen_ns, drop.first_seen_ns)
         keep.last_seen_ns = max(keep.last_seen_ns, drop.last_seen_ns)
         keep.note_observed(drop.observed_frames)
+        keep.vote_class(drop.class_votes)
         if drop.last_seen_block > keep.last_seen_block:
             keep.last_seen_block = drop.last_seen_block
             keep.state, keep.confidence = drop.state, drop.confidence

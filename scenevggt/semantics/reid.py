@@ -1,6 +1,6 @@
 """Re-identification of a new tracklet with a remembered object (paper, 3D segmentation).
 
-Two tests, each class-consistent: the 3D IoU of the axis-aligned boxes of the point clouds, and the
+Two tests, each class-consistent (classes of one confusable family count as one: class_families.py): the 3D IoU of the axis-aligned boxes of the point clouds, and the
 Chamfer distance between per-frame median points (the new tracklet's, up to one per frame, against the
 object's stored history) under a threshold (0.3 m).
 """
@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from scenevggt.memory.class_families import CONFUSABLE, Families, compatible
 
 
 def _volumes(a_min, a_max, b_min, b_max) -> tuple[float, float, float]:
@@ -84,14 +86,15 @@ class ReidParams:
     containment_margin_m: float = 0.05
     chamfer_threshold_m: float = 0.3
     chamfer_mode: str = "mean"
+    families: Families = CONFUSABLE  # classes that match each other (chair <-> couch, backpack <-> handbag)
 
 
 def match_score(c: ReidCandidate, t: ReidTarget, params: ReidParams) -> tuple[bool, float, float]:
-    """(matches, chamfer distance, box overlap); different classes never match.
+    """(matches, chamfer distance, box overlap); different classes (of different families) never match.
 
     The overlap reported is the IoU, or the containment when only that passed its threshold. A target the
     memory saw missing matches by Chamfer distance only (see ReidTarget.missed)."""
-    if c.class_name != t.class_name:
+    if not compatible(c.class_name, t.class_name, params.families):
         return False, float("inf"), 0.0
     d = chamfer_distance(c.medians, t.medians, params.chamfer_mode)
     ok = d <= params.chamfer_threshold_m

@@ -16,6 +16,7 @@ import numpy as np
 
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
+from scenevggt.memory.class_families import compatible
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
 from scenevggt.block_types import BlockGeometry
@@ -54,6 +55,17 @@ class _Lifted:
     medians: np.ndarray  # [F, 3] one per frame with points
     frame_ts: list[int]  # timestamps of those frames
     whole: bool = True  # seen at least once not cut by the image border (or too big to fit anyway)
+
+
+def _block_votes(tracklet, masks, start: int) -> dict[str, float]:
+    """Class votes (mask scores) of a tracklet's masks in the block's own frames (keyframes voted before)."""
+    votes: dict[str, float] = {}
+    for s in range(start, len(tracklet.masks)):
+        m_idx = tracklet.masks[s]
+        if m_idx is not None:
+            m = masks[s][m_idx]
+            votes[m.class_name] = votes.get(m.class_name, 0.0) + float(m.score)
+    return votes
 
 
 def _missed(obj: MemoryObject) -> bool:
@@ -249,11 +261,13 @@ class SemanticStage:
                                               None, "reactivated after removal" if was == REMOVED
                                               else "re-identified"))
                 self._observe(obj, lf, block, block_ts, seen_block)
+                obj.vote_class(tracking.tracklets[i].class_votes or {})
             elif self._defer(tracking.tracklets[i].class_name, lf, claimed):
                 continue  # stays "untracked" for now (see _defer)
             elif seen_block:
                 obj = self.memory.create(tracking.tracklets[i].class_name, lf.points, lf.medians, first_ts,
                                          max(lf.frame_ts), block.block_index)
+                obj.vote_class(tracking.tracklets[i].class_votes or {})
                 obj.note_observed(lf.frame_ts)
                 obj.note_observed(seen_block)
                 ids[i] = obj.object_id
@@ -270,6 +284,7 @@ class SemanticStage:
                         events.append(ChangeEvent(min(seen_block), oid, obj.class_name, "reappeared", None,
                                                   "tracked again"))
                     self._observe(obj, lifted[t.index], block, block_ts, seen_block)
+                    obj.vote_class(_block_votes(t, masks, block.num_keyframes))
         for e in events:
             if e.position is None:
                 e.position = tuple(float(x) for x in self.memory.objects[e.object_id].position)
@@ -284,7 +299,7 @@ class SemanticStage:
         c = self.config
         where = np.median(lf.medians, axis=0)
         ambiguous = (c.defer_border_objects and not lf.whole) or any(
-            o.class_name == class_name and o.state != REMOVED and o.object_id not in claimed
+            compatible(o.class_name, class_name, self._reid.families) and o.state != REMOVED and o.object_id not in claimed
             and float(np.linalg.norm(o.position - where)) <= c.ambiguity_radius_m for o in self.memory.live())
         if not ambiguous or c.max_defer_blocks <= 0:
             return False
@@ -306,7 +321,7 @@ class SemanticStage:
         pairs = []
         for i, a in enumerate(live):
             for b in live[i + 1:]:
-                if a.class_name != b.class_name or a.co_observed(b):
+                if not compatible(a.class_name, b.class_name, self._reid.families) or a.co_observed(b):
                     continue
                 if block.block_index not in (a.last_seen_block, b.last_seen_block):
                     continue

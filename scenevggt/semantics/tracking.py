@@ -8,6 +8,7 @@ from typing import Callable
 import numpy as np
 
 from scenevggt.block_types import TrackResult
+from scenevggt.memory.class_families import CONFUSABLE, Families, majority
 
 from .masks import InstanceMask, label_image
 from .query_points import grid_query_points
@@ -19,8 +20,9 @@ class Tracklet:
     """One instance of the list's first frame followed through the list."""
 
     index: int  # its mask index in frame 0
-    class_name: str
+    class_name: str  # the class most of its masks carry (score-weighted; ties: frame 0's)
     masks: list[int | None]  # per list frame: the mask assigned to it, None = empty state (no support)
+    class_votes: dict[str, float] | None = None  # summed mask scores per class over its masks
 
 
 @dataclass
@@ -39,6 +41,7 @@ class TrackingParams:
     max_query_points: int = 4000
     track_conf_threshold: float = 0.1
     min_votes: int = 1
+    families: Families = CONFUSABLE  # masks of a confusable class may join a tracklet (class_families.py)
 
 
 def track_list(masks: list[list[InstanceMask]], shape: tuple[int, int],
@@ -67,8 +70,16 @@ def track_list(masks: list[list[InstanceMask]], shape: tuple[int, int],
             point_labels = np.full(len(query), -1, dtype=np.int64)
             point_labels[ok] = labels[s][y[ok], x[ok]] - 1
             votes = count_votes(point_labels, owner, len(masks[s]), len(tracklets))
-            assignment[s] = mutual_assignment(votes, [m.class_name for m in masks[s]], classes, params.min_votes)
+            assignment[s] = mutual_assignment(votes, [m.class_name for m in masks[s]], classes, params.min_votes,
+                                              params.families)
             for m_idx, t_idx in enumerate(assignment[s]):
                 if t_idx >= 0:
                     tracklets[t_idx].masks[s] = m_idx
+    for t in tracklets:
+        t.class_votes = {}
+        for s, m_idx in enumerate(t.masks):
+            if m_idx is not None:
+                m = masks[s][m_idx]
+                t.class_votes[m.class_name] = t.class_votes.get(m.class_name, 0.0) + float(m.score)
+        t.class_name = majority(t.class_votes, t.class_name)
     return ListTracking(tracklets, assignment, labels, len(query), kept_total)
