@@ -284,3 +284,35 @@ def test_eval_recon_on_a_replay(replayed, tmp_path):
     assert main(["eval", str(out), "--gt", str(rec), "--align", "none", "--recon", "--recon-stride", "1",
                  "--recon-voxel", "0", "--no-icp", "--json", str(r), "--force"]) == 0
     assert json.loads(r.read_text())["recon_accuracy"] == pytest.approx(np.linalg.norm(PLANTED_OFFSET), abs=0.01)
+
+
+def test_objects_on_metric_input_are_matched_without_a_sim3_scale():
+    """A metric estimate (sensor depth) whose trajectory drifts in scale: Sim3 fits a scale of about 0.7 to
+    the trajectory, which pulls objects 2.5 m from the path by ~0.7 m, out of the match radius. Objects are
+    metric, so on metric input they are matched through the SE3 fit of the same pairs; on non-metric
+    input (monocular) the Sim3 scale is the right one and stays."""
+    from data_schemas.records import ObjectState
+    from scenevggt.eval.ate import compute_ate
+    from scenevggt.eval.evaluate import object_alignment
+    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+    from scenevggt.eval.trajectory import Trajectory
+
+    t = np.arange(40) * 0.1
+    path = np.stack([np.cos(t), np.sin(t), 0.05 * t], axis=1)  # an arc around the origin, 1 m radius
+    quats = np.tile([0.0, 0.0, 0.0, 1.0], (len(t), 1))
+    drift = path * (1 + 0.6 * t[:, None] / t[-1])  # the tracker over-estimates motion more and more
+    ate = compute_ate(Trajectory(t, path, quats), Trajectory(t, drift, quats), "sim3")
+    assert ate.alignment.scale < 0.85  # the fault: Sim3 rescales a metric estimate
+
+    def state(oid, pos):
+        return ObjectState(oid, "chair", "RECENT", 1.0, pos, pos, pos, 0, 0)
+
+    chairs = [(2.5, 0.0, 0.0), (0.0, 2.5, 0.0), (-2.5, 0.0, 0.0)]
+    gt = ObjectTimelines(objects=[(10, [state(i + 1, p) for i, p in enumerate(chairs)])])
+    est = ObjectTimelines(objects=[(10, [state(i + 11, p) for i, p in enumerate(chairs)])])  # metric, right
+    assert evaluate_objects(gt, est, ate.alignment).found < 3  # through the Sim3 fit, chairs are lost
+    chosen = object_alignment("sim3", ate, metric=True)
+    assert chosen.kind == "se3" and chosen.scale == 1.0
+    assert evaluate_objects(gt, est, chosen).found == 3
+    assert object_alignment("sim3", ate, metric=False) is ate.alignment  # monocular: the scale is free
+    assert object_alignment("se3", ate, metric=True) is ate.alignment

@@ -53,7 +53,8 @@ def format_report(r: dict) -> str:
         seat = "n/a" if o["seat_accuracy"] is None else f"{o['seat_accuracy']:.3f}"
         precision = "n/a" if o.get("seat_free_precision") is None else f"{o['seat_free_precision']:.3f}"
         recall = "n/a" if o.get("seat_free_recall") is None else f"{o['seat_free_recall']:.3f}"
-        lines.append(f"objects: {o['found']}/{o['gt_objects']} found, {o['missed']} missed, {o['hallucinated']} "
+        via = f" (matched after {o['alignment']} alignment)" if o.get("alignment") else ""
+        lines.append(f"objects{via}: {o['found']}/{o['gt_objects']} found, {o['missed']} missed, {o['hallucinated']} "
                      f"hallucinated, {o['id_switches']} ID switches; events: {o['events_detected']}/{o['gt_events']} "
                      f"detected, {o['events_missed']} missed, {o['events_false']} false")
         lines.append(f"free seats: agreement {seat} ({o['seat_answers']} GT seats in view); precision {precision} "

@@ -30,6 +30,7 @@ class AteResult:
     max_diff: float
     rotation_stats: dict[str, float] | None = None  # degrees
     rotation_errors_deg: np.ndarray | None = None
+    estimate_raw_positions: np.ndarray | None = None  # associated, before the alignment (for another fit)
 
 
 @dataclass
@@ -50,7 +51,7 @@ def compute_ate(reference: Trajectory, estimate: Trajectory, alignment: str = "s
     errors = np.linalg.norm(ref.positions - est_aligned.positions, axis=1)
     rot = rotation_angles_deg(np.einsum("nji,njk->nik", ref.rotations(), est_aligned.rotations()))
     return AteResult(error_statistics(errors), errors, len(errors), align, ref, est_aligned, len(estimate), max_diff,
-                     error_statistics(rot), rot)
+                     error_statistics(rot), rot, est.positions.copy())
 
 
 def rotation_angles_deg(R: np.ndarray) -> np.ndarray:

@@ -10,6 +10,7 @@ from typing import Any
 from data_schemas import topics as T
 from data_schemas.reader import McapFile
 
+from .alignment import Alignment
 from .ate import AteResult, compute_ate, compute_rpe
 from .conditioning import alignment_conditioning, anchor_on_first_pose
 from .objects import evaluate_objects, read_timelines
@@ -41,6 +42,20 @@ def scale_warning(alignment: str, scale: float, metric: bool) -> str | None:
         return None
     return (f"Sim3 scale {scale:.3f} is {abs(scale - 1.0):.0%} from 1 on metric input (sensor depth): the Sim3 ATE "
             f"hides scale drift; compare --align se3")
+
+
+def object_alignment(alignment: str, ate: AteResult, metric: bool) -> Alignment:
+    """The transform that takes estimated objects and seats into the GT world for matching.
+
+    The trajectory's own alignment, except Sim3 on metric input: there the objects are metric already, and
+    a scale fitted to a drifting trajectory (0.7-0.9 on the realistic demo) shrinks the room towards the
+    trajectory's centre, moving objects 2-3 m away out of the match radius. So they go through the SE3
+    (rotation + translation) fit of the same pairs."""
+    if alignment != "sim3" or not metric:
+        return ate.alignment
+    from .alignment import align_positions
+
+    return align_positions(ate.estimate_raw_positions, ate.reference.positions, "se3")
 
 
 def _is_mcap(path: Path) -> bool:
@@ -80,9 +95,10 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
         timeline = est_objects.objects
         if _is_mcap(gt_path) and T.GT_OBJECTS in McapFile(gt_path).topics():
             gt_objects = read_timelines(gt_path, T.GT_OBJECTS, T.GT_EVENTS, T.GT_SEATS)
-            m = evaluate_objects(gt_objects, est_objects, ate.alignment, options.match_radius_m,
+            objects_alignment = object_alignment(options.alignment, ate, metric)
+            m = evaluate_objects(gt_objects, est_objects, objects_alignment, options.match_radius_m,
                                  options.event_window_s)
-            report["objects"] = {**asdict(m), "seat_accuracy": m.seat_accuracy,
+            report["objects"] = {**asdict(m), "alignment": objects_alignment.kind, "seat_accuracy": m.seat_accuracy,
                                  "seat_free_precision": m.seat_free_precision, "seat_free_recall": m.seat_free_recall}
     if options.recon:
         from scenevggt.errors import InputError
