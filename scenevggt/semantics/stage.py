@@ -30,6 +30,7 @@ from .reid import ReidCandidate, ReidParams, ReidTarget, assign_reid, match_scor
 from .seats import SeatRule, seat_answers
 from .segmenter import Segmenter, build_segmenter
 from .tracking import ListTracking, TrackingParams, track_list
+from .world_up import WorldUp
 
 
 @dataclass
@@ -83,7 +84,7 @@ class SemanticStage:
         self._cache: dict[int, _CachedFrame] = {}
         self._pending: list[list] = []  # deferred new-object candidates: [class, position, blocks deferred]
         self._pending_seen: list[list] = []
-        self._up_sum = np.zeros(3)
+        self._up = WorldUp()
         c = config
         self._tracking = TrackingParams(c.grid_step_px, c.min_query_points, c.max_query_points,
                                         c.track_conf_threshold, c.min_votes)
@@ -152,7 +153,7 @@ class SemanticStage:
         self._remember_frames(block, masks, tracking, ids)
         T_user = block.T_world_camera_raw[-1]
         objects = self._object_states(T_user)
-        self._up_sum += -block.T_world_camera_raw[block.num_keyframes:, :3, 1].sum(axis=0)
+        self._up.add(block.T_world_camera_raw[block.num_keyframes:, :3, :3])
         seats = seat_answers(self.memory.live(), T_user, self.world_up(), now_ns, self._seats,
                              self._untracked_occupants(block, masks, tracking))
         timings["semantics.ego_s"] = time.perf_counter() - t0
@@ -165,11 +166,11 @@ class SemanticStage:
         return SemanticResult(instance_ids, objects, events, seats, timings)
 
     def world_up(self) -> np.ndarray:
-        """Configured up, or the mean of the cameras' -y axes so far (a handheld camera is roughly level)."""
+        """Configured up, or estimated from the camera poses so far (world_up.py: orthogonal to the x axes)."""
         if self.config.world_up is not None:
             up = np.asarray(self.config.world_up, dtype=np.float64)
         else:
-            up = self._up_sum if np.linalg.norm(self._up_sum) > 0 else np.array([0.0, -1.0, 0.0])
+            up = self._up.up()
         return up / np.linalg.norm(up)
 
     # ------------------------------------------------------------------ steps
