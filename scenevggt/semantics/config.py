@@ -107,7 +107,7 @@ class SemanticsConfig:
     seat_contact_fraction: float = 0.5  # ... making up this share of the seat's points occupy it
     seat_occupant_min_confidence: float = 0.5  # remembered occupants decayed to this are not counted
     seat_max_age_s: float = 2.0  # a seat not observed within this time is "unknown"
-    world_up: list[float] | None = None  # None: estimated from the camera poses (semantics/world_up.py)
+    world_up: list[float] | None = None  # None: estimated from the cameras' -y axes (handheld, roughly level)
     ahead_deg: float = 10.0  # |bearing| below this reads "straight ahead"
 
     def validate(self) -> "SemanticsConfig":

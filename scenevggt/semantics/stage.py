@@ -30,7 +30,6 @@ from .reid import ReidCandidate, ReidParams, ReidTarget, assign_reid, match_scor
 from .seats import SeatRule, seat_answers
 from .segmenter import Segmenter, build_segmenter
 from .tracking import ListTracking, TrackingParams, track_list
-from .world_up import WorldUp
 
 
 @dataclass
@@ -84,7 +83,7 @@ class SemanticStage:
         self._cache: dict[int, _CachedFrame] = {}
         self._pending: list[list] = []  # deferred new-object candidates: [class, position, blocks deferred]
         self._pending_seen: list[list] = []
-        self._up = WorldUp()
+        self._up_sum = np.zeros(3)
         c = config
         self._tracking = TrackingParams(c.grid_step_px, c.min_query_points, c.max_query_points,
                                         c.track_conf_threshold, c.min_votes)
@@ -153,7 +152,7 @@ class SemanticStage:
         self._remember_frames(block, masks, tracking, ids)
         T_user = block.T_world_camera_raw[-1]
         objects = self._object_states(T_user)
-        self._up.add(block.T_world_camera_raw[block.num_keyframes:, :3, :3])
+        self._up_sum += -block.T_world_camera_raw[block.num_keyframes:, :3, 1].sum(axis=0)
         seats = seat_answers(self.memory.live(), T_user, self.world_up(), now_ns, self._seats,
                              self._untracked_occupants(block, masks, tracking))
         timings["semantics.ego_s"] = time.perf_counter() - t0
@@ -166,11 +165,11 @@ class SemanticStage:
         return SemanticResult(instance_ids, objects, events, seats, timings)
 
     def world_up(self) -> np.ndarray:
-        """Configured up, or estimated from the camera poses so far (world_up.py: orthogonal to the x axes)."""
+        """Configured up, or the mean of the cameras' -y axes so far (a handheld camera is roughly level)."""
         if self.config.world_up is not None:
             up = np.asarray(self.config.world_up, dtype=np.float64)
         else:
-            up = self._up.up()
+            up = self._up_sum if np.linalg.norm(self._up_sum) > 0 else np.array([0.0, -1.0, 0.0])
         return up / np.linalg.norm(up)
 
     # ------------------------------------------------------------------ steps
