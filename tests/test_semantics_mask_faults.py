@@ -1,6 +1,6 @@
 """A real segmenter's faults (issue 12, `synth --masks noisy`), each rebuilt on a tiny ray-cast scene
 (tests/box_scene.py) with exact poses, so what fails is the semantic stage: class confusion between
-similar classes, false positives, missed detections."""
+similar classes and missed detections."""
 
 from __future__ import annotations
 
@@ -74,3 +74,4 @@ def test_a_confused_label_over_a_remembered_chair_counts_as_seeing_it():
     state = next(o for o in r[-1].objects if o.object_id == chair1)
     assert state.state == "RECENT" and state.confidence == 1.0 and state.class_name == "chair"
     assert not [e for res in r for e in res.events if e.kind in ("removed", "left_view")]
+
