@@ -316,3 +316,35 @@ def test_objects_on_metric_input_are_matched_without_a_sim3_scale():
     assert evaluate_objects(gt, est, chosen).found == 3
     assert object_alignment("sim3", ate, metric=False) is ate.alignment  # monocular: the scale is free
     assert object_alignment("se3", ate, metric=True) is ate.alignment
+
+
+def test_objects_of_a_camera_turning_on_the_spot_are_matched_from_its_first_pose():
+    """A hand-held camera that stays within a few centimetres: the SE3 fit of the positions determines no
+    rotation (ill-conditioned), and the rotation it fits to a 3 cm drift turns objects 3 m away out of the
+    match radius. The estimate's world is its first camera's, so objects are matched from the first pose."""
+    from data_schemas.records import ObjectState
+    from scenevggt.eval.ate import compute_ate
+    from scenevggt.eval.conditioning import alignment_conditioning
+    from scenevggt.eval.evaluate import object_alignment
+    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+    from scenevggt.eval.trajectory import Trajectory
+
+    t = np.arange(40) * 0.1
+    path = np.stack([0.01 * np.cos(3 * t), 0.01 * np.sin(3 * t), 0.002 * t], axis=1)  # 1 cm wobble on the spot
+    quats = np.tile([0.0, 0.0, 0.0, 1.0], (len(t), 1))
+    drift = path + np.stack([0 * t, 0.03 * t / t[-1], 0 * t], axis=1)  # 3 cm sideways drift, first pose exact
+    ate = compute_ate(Trajectory(t, path, quats), Trajectory(t, drift, quats), "se3")
+    ill = alignment_conditioning(ate.reference.positions, ate.stats["rmse"], "se3").ill_conditioned
+    assert ill
+
+    def state(oid, pos):
+        return ObjectState(oid, "chair", "RECENT", 1.0, pos, pos, pos, 0, 0)
+
+    chairs = [(3.0, 0.0, 0.0), (0.0, 3.0, 0.5), (-3.0, 0.0, 0.0), (0.0, -3.0, 0.5)]
+    gt = ObjectTimelines(objects=[(10, [state(i + 1, p) for i, p in enumerate(chairs)])])
+    est = ObjectTimelines(objects=[(10, [state(i + 11, p) for i, p in enumerate(chairs)])])
+    assert evaluate_objects(gt, est, ate.alignment).found < 4  # the fault: a rotation fitted to drift
+    chosen = object_alignment("se3", ate, metric=True, ill_conditioned=True)
+    assert chosen.kind == "first-pose" and chosen.scale == 1.0
+    assert evaluate_objects(gt, est, chosen).found == 4
+    assert object_alignment("sim3", ate, metric=True, ill_conditioned=True).kind == "first-pose"

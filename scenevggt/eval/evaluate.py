@@ -44,14 +44,22 @@ def scale_warning(alignment: str, scale: float, metric: bool) -> str | None:
             f"hides scale drift; compare --align se3")
 
 
-def object_alignment(alignment: str, ate: AteResult, metric: bool) -> Alignment:
+def object_alignment(alignment: str, ate: AteResult, metric: bool, ill_conditioned: bool = False) -> Alignment:
     """The transform that takes estimated objects and seats into the GT world for matching.
 
-    The trajectory's own alignment, except Sim3 on metric input: there the objects are metric already, and
-    a scale fitted to a drifting trajectory (0.7-0.9 on the realistic demo) shrinks the room towards the
-    trajectory's centre, moving objects 2-3 m away out of the match radius. So they go through the SE3
-    (rotation + translation) fit of the same pairs."""
-    if alignment != "sim3" or not metric:
+    The trajectory's own alignment, except on metric input, where the objects are metric already:
+    - Sim3 becomes the SE3 (rotation + translation) fit of the same pairs: a scale fitted to a drifting
+      trajectory (0.7-0.9 on the realistic demo) shrinks the room towards the trajectory's centre and
+      moves objects 2-3 m away out of the match radius;
+    - an ill-conditioned fit (a hand-held camera that turns on the spot: positions clustered) determines
+      no rotation, and a rotation fitted to drift misplaces objects 3 m away by half a metre; then, as for
+      the reconstruction, the estimate is anchored on its first pose (scale 1), the frame the pipeline
+      builds its world in."""
+    if not metric or alignment == "none":
+        return ate.alignment
+    if ill_conditioned:  # undoes the ATE's alignment (scale included) to reach the raw first pose
+        return anchor_on_first_pose(ate.reference, ate.estimate, ate.alignment)
+    if alignment == "se3":
         return ate.alignment
     from .alignment import align_positions
 
@@ -95,7 +103,7 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
         timeline = est_objects.objects
         if _is_mcap(gt_path) and T.GT_OBJECTS in McapFile(gt_path).topics():
             gt_objects = read_timelines(gt_path, T.GT_OBJECTS, T.GT_EVENTS, T.GT_SEATS)
-            objects_alignment = object_alignment(options.alignment, ate, metric)
+            objects_alignment = object_alignment(options.alignment, ate, metric, conditioning.ill_conditioned)
             m = evaluate_objects(gt_objects, est_objects, objects_alignment, options.match_radius_m,
                                  options.event_window_s)
             report["objects"] = {**asdict(m), "alignment": objects_alignment.kind, "seat_accuracy": m.seat_accuracy,
