@@ -54,9 +54,9 @@ def format_report(r: dict) -> str:
         precision = "n/a" if o.get("seat_free_precision") is None else f"{o['seat_free_precision']:.3f}"
         recall = "n/a" if o.get("seat_free_recall") is None else f"{o['seat_free_recall']:.3f}"
         via = f" (matched after {o['alignment']} alignment)" if o.get("alignment") else ""
-        lines.append(f"objects{via}: {o['found']}/{o['gt_objects']} found, {o['missed']} missed, {o['hallucinated']} "
+        lines.append(f"objects: {o['found']}/{o['gt_objects']} found, {o['missed']} missed, {o['hallucinated']} "
                      f"hallucinated, {o['id_switches']} ID switches; events: {o['events_detected']}/{o['gt_events']} "
-                     f"detected, {o['events_missed']} missed, {o['events_false']} false")
+                     f"detected, {o['events_missed']} missed, {o['events_false']} false{via}")
         lines.append(f"free seats: agreement {seat} ({o['seat_answers']} GT seats in view); precision {precision} "
                      f"(safety: {o.get('seat_free_called_right', 0)}/{o.get('seat_free_called', 0)} called free are "
                      f"free); recall {recall} (usefulness: {o.get('seat_free_found', 0)}/{o.get('seat_free_gt', 0)} "
