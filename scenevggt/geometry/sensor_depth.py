@@ -43,16 +43,17 @@ def depth_on_colour_grid(frame: Frame) -> np.ndarray | None:
 
 
 def depth_at_colour(frame: Frame) -> np.ndarray:
-    """The frame's depth resized to the colour resolution (nearest; NaN and 0 stay invalid).
+    """The frame's depth resized to the colour resolution (nearest; NaN and 0 stay invalid); all NaN for a
+    colour frame without depth (a realistic sensor drops some).
 
     A plain resize, not `on_colour_grid`'s remap through both intrinsics: ground-truth scoring and the oracle
     geometry (scenevggt.testing) read rendered depth that is already registered to the colour image.
     """
     import cv2
 
-    if frame.depth is None:
-        raise ValueError(f"frame {frame.index} has no depth")
     h, w = frame.rgb.shape[:2]
+    if frame.depth is None:
+        return np.full((h, w), np.nan, np.float32)
     d: np.ndarray = frame.depth.astype(np.float32)
     d = np.where(np.isfinite(d) & (d > 0), d, np.nan).astype(np.float32)
     if d.shape != (h, w):

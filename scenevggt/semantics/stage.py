@@ -18,6 +18,7 @@ import numpy as np
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer, vec3
 from data_schemas.transforms import relative_rotation_angles_deg
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
+from scenevggt.memory.class_families import compatible
 from scenevggt.memory.memory_object import REMOVED, RETAINED, MemoryObject
 from scenevggt.memory.object_memory import ObjectMemory
 from scenevggt.block_types import BlockGeometry, TrackResult
@@ -30,7 +31,7 @@ from .masks import InstanceMask, cut_by_border, erode_masks
 from .reid import ReidCandidate, ReidParams, ReidTarget, assign_reid, match_score
 from .seats import SeatRule, seat_answers
 from .segmenter import Segmenter, build_segmenter
-from .tracking import ListTracking, TrackingParams, track_list
+from .tracking import ListTracking, Tracklet, TrackingParams, track_list
 
 
 @dataclass
@@ -64,6 +65,17 @@ class _Lifted:
 def _seen_in(lifted: _Lifted | None, block_ts: set[int]) -> bool:
     """The tracklet has 3-D points from at least one of this block's own frames (not only its keyframes)."""
     return lifted is not None and any(ts in block_ts for ts in lifted.frame_ts)
+
+
+def _block_votes(tracklet: Tracklet, masks: Sequence[Sequence[InstanceMask]], start: int) -> dict[str, float]:
+    """Class votes (mask scores) of a tracklet's masks in the block's own frames (keyframes voted before)."""
+    votes: dict[str, float] = {}
+    for s in range(start, len(tracklet.masks)):
+        m_idx = tracklet.masks[s]
+        if m_idx is not None:
+            m = masks[s][m_idx]
+            votes[m.class_name] = votes.get(m.class_name, 0.0) + float(m.score)
+    return votes
 
 
 def _missed(obj: MemoryObject) -> bool:
@@ -250,11 +262,13 @@ class SemanticStage:
                                               None, "reactivated after removal" if was == REMOVED
                                               else "re-identified"))
                 self._observe(obj, lf, block, block_ts, seen_block)
+                obj.vote_class(tracking.tracklets[i].class_votes or {})
             elif self._defer(tracking.tracklets[i].class_name, lf, claimed):
                 continue  # stays "untracked" for now (see _defer)
             elif seen_block:
                 obj = self.memory.create(tracking.tracklets[i].class_name, lf.points, lf.medians, first_ts,
                                          max(lf.frame_ts), block.block_index)
+                obj.vote_class(tracking.tracklets[i].class_votes or {})
                 obj.note_observed(lf.frame_ts)
                 obj.note_observed(seen_block)
                 ids[i] = obj.object_id
@@ -273,6 +287,7 @@ class SemanticStage:
                         events.append(ChangeEvent(min(seen_block), oid, obj.class_name, "reappeared", None,
                                                   "tracked again"))
                     self._observe(obj, lf, block, block_ts, seen_block)
+                    obj.vote_class(_block_votes(t, masks, block.num_keyframes))
         for e in events:
             if e.position is None:
                 e.position = vec3(self.memory.objects[e.object_id].position)
@@ -287,7 +302,7 @@ class SemanticStage:
         c = self.config
         where = np.median(lf.medians, axis=0)
         ambiguous = (c.defer_border_objects and not lf.whole) or any(
-            o.class_name == class_name and o.state != REMOVED and o.object_id not in claimed
+            compatible(o.class_name, class_name, self._reid.families) and o.state != REMOVED and o.object_id not in claimed
             and float(np.linalg.norm(o.position - where)) <= c.ambiguity_radius_m for o in self.memory.live())
         if not ambiguous or c.max_defer_blocks <= 0:
             return False
@@ -309,7 +324,7 @@ class SemanticStage:
         pairs = []
         for i, a in enumerate(live):
             for b in live[i + 1:]:
-                if a.class_name != b.class_name or a.co_observed(b):
+                if not compatible(a.class_name, b.class_name, self._reid.families) or a.co_observed(b):
                     continue
                 if block.block_index not in (a.last_seen_block, b.last_seen_block):
                     continue
