@@ -7,7 +7,7 @@
 The scene is rendered as `scenevggt synth` / the demo render it by default: the Kinect-like sensor model
 and noisy instance masks (a real segmenter's misses, flicker, boundaries, class confusion, false
 positives). `--poses gt` replays it with the recording's ground-truth poses and its recorded depth
-(scenevggt.semantics.oracle_pipeline), so whatever fails there is the semantic stage's; `--poses rgbd`
+(scenevggt.testing.oracle_pipeline), so whatever fails there is the semantic stage's; `--poses rgbd`
 runs the real pipeline with the geometry backend.
 
 Per run (one rendered scene per seed and size): GT objects found (covered by some output id) and output

@@ -70,7 +70,7 @@ def test_every_rule_field_comes_from_its_own_key():
     for i, section in enumerate(("tracking", "reid", "decay", "seats")):
         for j, f in enumerate(dataclasses.fields(getattr(config.semantics, section))):
             default = getattr(getattr(config.semantics, section), f.name)
-            if f.name in derived or isinstance(default, (str, list)) or default is None:
+            if f.name in derived or isinstance(default, (str, list, tuple)) or default is None:
                 continue
             if isinstance(default, bool):
                 value = not default
@@ -186,8 +186,13 @@ def test_diff_reads_a_first_release_config_in_todays_layout():
         return {T.REPLAY_METADATA: {"config": config_json}}
 
     differences = compare_metadata(record(json.dumps(old)), record(new.to_json()))
+    families = [["chair", "couch"], ["backpack", "handbag"]]
     assert differences == [("config.semantics.decay.eta", 0.2, 0.1),
-                           ("config.semantics.seats.min_height_fraction", None, 0.3)]  # new in the written config
+                           # new in the written config since the first release:
+                           ("config.semantics.decay.families", None, families),
+                           ("config.semantics.reid.families", None, families),
+                           ("config.semantics.seats.min_height_fraction", None, 0.3),
+                           ("config.semantics.tracking.families", None, families)]
 
 
 def test_the_cli_prints_a_moved_key_as_one_warning_line(tmp_path, capsys):

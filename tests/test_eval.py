@@ -297,7 +297,8 @@ def test_objects_on_metric_input_are_matched_without_a_sim3_scale():
     from data_schemas.records import ObjectState
     from scenevggt.eval.ate import compute_ate
     from scenevggt.eval.evaluate import object_alignment
-    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+    from data_schemas.timeline import ObjectTimeline
+    from scenevggt.eval.objects import evaluate_objects
     from scenevggt.eval.trajectory import Trajectory
 
     t = np.arange(40) * 0.1
@@ -311,8 +312,8 @@ def test_objects_on_metric_input_are_matched_without_a_sim3_scale():
         return ObjectState(oid, "chair", "RECENT", 1.0, pos, pos, pos, 0, 0)
 
     chairs = [(2.5, 0.0, 0.0), (0.0, 2.5, 0.0), (-2.5, 0.0, 0.0)]
-    gt = ObjectTimelines(objects=[(10, [state(i + 1, p) for i, p in enumerate(chairs)])])
-    est = ObjectTimelines(objects=[(10, [state(i + 11, p) for i, p in enumerate(chairs)])])  # metric, right
+    gt = ObjectTimeline(objects=[(10, [state(i + 1, p) for i, p in enumerate(chairs)])])
+    est = ObjectTimeline(objects=[(10, [state(i + 11, p) for i, p in enumerate(chairs)])])  # metric, right
     assert evaluate_objects(gt, est, ate.alignment).found < 3  # through the Sim3 fit, chairs are lost
     chosen = object_alignment("sim3", ate, metric=True)
     assert chosen.kind == "se3" and chosen.scale == 1.0
@@ -329,7 +330,8 @@ def test_objects_of_a_camera_turning_on_the_spot_are_matched_from_its_first_pose
     from scenevggt.eval.ate import compute_ate
     from scenevggt.eval.conditioning import alignment_conditioning
     from scenevggt.eval.evaluate import object_alignment
-    from scenevggt.eval.objects import ObjectTimelines, evaluate_objects
+    from data_schemas.timeline import ObjectTimeline
+    from scenevggt.eval.objects import evaluate_objects
     from scenevggt.eval.trajectory import Trajectory
 
     t = np.arange(40) * 0.1
@@ -344,8 +346,8 @@ def test_objects_of_a_camera_turning_on_the_spot_are_matched_from_its_first_pose
         return ObjectState(oid, "chair", "RECENT", 1.0, pos, pos, pos, 0, 0)
 
     chairs = [(3.0, 0.0, 0.0), (0.0, 3.0, 0.5), (-3.0, 0.0, 0.0), (0.0, -3.0, 0.5)]
-    gt = ObjectTimelines(objects=[(10, [state(i + 1, p) for i, p in enumerate(chairs)])])
-    est = ObjectTimelines(objects=[(10, [state(i + 11, p) for i, p in enumerate(chairs)])])
+    gt = ObjectTimeline(objects=[(10, [state(i + 1, p) for i, p in enumerate(chairs)])])
+    est = ObjectTimeline(objects=[(10, [state(i + 11, p) for i, p in enumerate(chairs)])])
     assert evaluate_objects(gt, est, ate.alignment).found < 4  # the fault: a rotation fitted to drift
     chosen = object_alignment("se3", ate, metric=True, ill_conditioned=True)
     assert chosen.kind == "first-pose" and chosen.scale == 1.0

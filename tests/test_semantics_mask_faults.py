@@ -8,7 +8,7 @@ import numpy as np
 
 from box_scene import chair, frame, intrinsics, look_at
 from scenevggt.semantics.config import SemanticsConfig
-from scenevggt.semantics.oracle import oracle_block
+from scenevggt.testing.oracle_geometry import oracle_block
 from scenevggt.semantics.stage import SemanticStage
 
 N = 10  # frames per block (the pipeline's default block size)
