@@ -2,7 +2,8 @@
 
 Three depth images are taken out of the TUM lists, as the sensor drops them in the full sequence (29 of
 723): the converter keeps those colour frames colour-only, the replay tracks them and lists them in its
-diagnostics. Recorded on this fixture (issue 11): ATE SE3 0.044 m, RPE rotation 0.55 deg/frame; the bounds
+diagnostics. Recorded on this fixture (issue 11, with the keyframe pose graph): ATE SE3 0.032 m, RPE rotation
+0.66 deg/frame (0.044 m, 0.55 deg before the graph); the bounds
 are about 2-3x that.
 """
 
@@ -55,6 +56,7 @@ def test_ate_on_real_kinect_data(rpy):
     rec, out, _ = rpy
     report, _, _ = evaluate(out, rec, EvalOptions(alignment="se3"))
     assert report["pairs"] == 90
+    print(f"fr1/rpy first 90: ATE SE3 {report['ate_rmse']:.4f} m, RPE rotation {report['rpe_rot_rmse_deg']:.3f} deg")
     assert report["ate_rmse"] < 0.09, report["ate_rmse"]
     assert report["rpe_rot_rmse_deg"] < 1.5, report["rpe_rot_rmse_deg"]
     assert np.isfinite(report["ate_rot_rmse_deg"])
