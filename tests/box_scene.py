@@ -128,3 +128,21 @@ def frame(index: int, things: list[Thing], T_true: np.ndarray, K: CameraIntrinsi
     T = T_true if T_reported is None else T_reported
     return Frame(index, 1_000_000_000 + index * 33_333_333, np.zeros((K.height, K.width, 3), np.uint8), K, depth, K,
                  None, None, T.copy(), ids, classes)
+
+
+def run_semantic_blocks(blocks, frames_per_block: int) -> list:
+    """blocks[b](index, j) -> Frame of block b; each list = the previous block's last frame + the new ones.
+
+    The semantic stage on oracle geometry (the frames' true poses and rendered depth), block by block."""
+    from scenevggt.semantics.config import SemanticsConfig
+    from scenevggt.semantics.stage import SemanticStage
+    from scenevggt.testing.oracle_geometry import oracle_block
+
+    stage = SemanticStage(SemanticsConfig(segmenter="recorded"), seed=0)
+    results, carried, idx = [], [], 0
+    for b, make in enumerate(blocks):
+        frames = [make(idx + j, j) for j in range(frames_per_block)]
+        idx += frames_per_block
+        results.append(stage.process(oracle_block(b, carried + frames, len(carried))))
+        carried = frames[-1:]
+    return results

@@ -6,11 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from box_scene import FLOOR_Y, block_thing, chair, frame, intrinsics, look_at, perturb
-from scenevggt.semantics.config import SemanticsConfig
+from box_scene import run_semantic_blocks, FLOOR_Y, block_thing, chair, frame, intrinsics, look_at, perturb
 from scenevggt.semantics.lifting import lift_mask
-from scenevggt.semantics.stage import SemanticStage
-from scenevggt.testing.oracle_geometry import oracle_block
 
 N = 10  # frames per block (the pipeline's default block size)
 AWAY = look_at((0, 0, 0), (0, 0, -3))  # facing the other way: nothing of the scene in view
@@ -18,15 +15,7 @@ SIZES = [(160, 120), (320, 240), (640, 480)]
 
 
 def run(blocks) -> list:
-    """blocks: callables index -> Frame; each list = previous block's last frame + N new frames."""
-    stage = SemanticStage(SemanticsConfig(segmenter="recorded"), seed=0)
-    results, carried, idx = [], [], 0
-    for b, make in enumerate(blocks):
-        frames = [make(idx + j, j) for j in range(N)]
-        idx += N
-        results.append(stage.process(oracle_block(b, carried + frames, len(carried))))
-        carried = frames[-1:]
-    return results
+    return run_semantic_blocks(blocks, N)
 
 
 def id_at(result, K, T, point) -> int:

@@ -6,10 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from box_scene import chair, frame, intrinsics, look_at
-from scenevggt.semantics.config import SemanticsConfig
-from scenevggt.testing.oracle_geometry import oracle_block
-from scenevggt.semantics.stage import SemanticStage
+from box_scene import run_semantic_blocks, chair, frame, intrinsics, look_at
 
 N = 10  # frames per block (the pipeline's default block size)
 K = intrinsics(320, 240)
@@ -17,16 +14,8 @@ FRONT = look_at((0, 0, 0), (0, 0.75, 3.2))
 CHAIRS = [chair(1, -0.6, 3.0), chair(2, 0.6, 3.0)]
 
 
-def run(make_frames: list) -> list:
-    """make_frames[b](index, j) -> Frame for block b; each list = previous block's last frame + N new ones."""
-    stage = SemanticStage(SemanticsConfig(segmenter="recorded"), seed=0)
-    results, carried, idx = [], [], 0
-    for b, make in enumerate(make_frames):
-        frames = [make(idx + j, j) for j in range(N)]
-        idx += N
-        results.append(stage.process(oracle_block(b, carried + frames, len(carried))))
-        carried = frames[-1:]
-    return results
+def run(blocks) -> list:
+    return run_semantic_blocks(blocks, N)
 
 
 def relabelled(things, T, label_of):
