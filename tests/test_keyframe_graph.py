@@ -71,7 +71,7 @@ def test_a_loop_edge_pulls_the_drifted_keyframe_back(room):
     after_m, after_deg = _error(corrected[2], truth[2])
     assert before_m > 0.02 and before_deg > 0.79
     assert after_m < before_m / 2 and after_deg < before_deg / 2
-    assert np.array_equal(corrected[0], np.eye(4) @ truth[0]) or _error(corrected[0], truth[0])[0] < 1e-9
+    assert _error(corrected[0], truth[0])[0] < 1e-9  # the oldest keyframe is the fixed reference
 
 
 def test_no_loop_is_closed_against_an_unrelated_view(room):

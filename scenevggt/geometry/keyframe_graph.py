@@ -34,7 +34,6 @@ class GraphSettings:
     max_correspondence_m: float = 0.03  # the information matrices' inlier distance
     edge_prune: float = 0.25  # line-process weight below which a loop edge is dropped
     failed_link_weight: float = 1e-3  # information kept on the motion-model link of a keyframe whose tracking failed
-    optimise: bool = True
 
 
 @dataclass
@@ -95,8 +94,7 @@ class KeyframeGraph:
         self.nodes.append(node)
         if found:
             self.loops += found
-            if s.optimise:
-                self._optimise()
+            self._optimise()
         self._trim()
         return node.pose
 

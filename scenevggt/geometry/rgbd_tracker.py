@@ -18,12 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from data_schemas.records import CameraIntrinsics
+from data_schemas.transforms import rotation_angle
 
 from .depth_timing import MIN_OFFSET_S, depth_at_colour_time
 from .keyframe_graph import GraphSettings, KeyframeGraph
 from .motion_model import Velocity
 from .rgbd_odometry import OdometryImage, register, register_colour_only, wrap
-from data_schemas.transforms import rotation_angle
 
 
 @dataclass(frozen=True)
@@ -110,9 +110,8 @@ class KeyframeTracker:
     def _align(self, source: tuple[OdometryImage, np.ndarray], target: OdometryImage,
                guess: np.ndarray) -> tuple[np.ndarray | None, float]:
         image, T_source = source
-        out = register(image, target, np.linalg.inv(T_source) @ guess, self.s.method, self.s.iterations,
-                       self.s.depth_max, self.s.min_fitness)
-        return (T_source @ out.T_source_target if out.ok else None), out.fitness
+        T, fitness = self._register(image, target, np.linalg.inv(T_source) @ guess)
+        return (T_source @ T if T is not None else None), fitness
 
     def track(self, rgb: np.ndarray, depth: np.ndarray | None, K: CameraIntrinsics, t_colour_ns: int,
               t_depth_ns: int | None = None) -> TrackedFrame:
@@ -127,7 +126,6 @@ class KeyframeTracker:
             image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
             self._new_keyframe(image, np.eye(4), t_colour_ns,
                                (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None)
-            self.graph.add(self.keyframe_serial, image, np.eye(4), self._register)
             self.last_depth = (image, np.eye(4))
             self.previous = (image, np.eye(4), t_colour_ns)
             return TrackedFrame(np.eye(4), "first", 1.0)
@@ -163,13 +161,21 @@ class KeyframeTracker:
             return TrackedFrame(guess, "failed", out.fitness)
         return TrackedFrame(T_source @ out.T_source_target, "colour_only", out.fitness)
 
-    def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: Capture | None = None) -> None:
-        self.keyframe = (image, pose)
+    def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: Capture | None = None,
+                      weak: bool = False) -> np.ndarray:
+        """Make the frame the keyframe and add it to the graph, linked to the keyframe it was tracked from
+        (`weak`: only by the motion model); returns its pose, corrected when the graph closed a loop."""
+        tracked_from = self.keyframe_serial if self.keyframe is not None else None
         self.keyframe_serial += 1
         self.keyframe_time = t_ns
         self.keyframe_capture = capture  # raw inputs while its depth awaits a better velocity
         self.since_keyframe = 0
         self.reference_fitness = None
+        corrected = self.graph.add(self.keyframe_serial, image, pose, self._register, tracked_from, weak)
+        if not np.array_equal(corrected, pose):
+            self._correction = corrected @ np.linalg.inv(pose)
+        self.keyframe = (image, corrected)
+        return corrected
 
     def _refresh_keyframe(self, velocity: Velocity) -> None:
         """Re-time the keyframe's depth with the motion actually seen from it to the next frame.
@@ -186,19 +192,12 @@ class KeyframeTracker:
         self.keyframe = (image, self.keyframe[1])
         self.graph.replace_image(self.keyframe_serial, image)
 
-    def _corrected(self, image: OdometryImage, pose: np.ndarray, corrected: np.ndarray) -> None:
-        if not np.array_equal(corrected, pose):
-            self._correction = corrected @ np.linalg.inv(pose)
-            self.keyframe = (image, corrected)
-
     def _track_rgbd(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
                     capture: Capture | None = None) -> tuple[TrackedFrame, OdometryImage]:
         """The frame's pose and its image (re-timed when the keyframe was)."""
         s = self.s
         if self.keyframe is None:  # the sequence started with colour-only frames
-            self._new_keyframe(image, guess, t_ns, capture)
-            self.graph.add(self.keyframe_serial, image, guess, self._register)
-            return TrackedFrame(guess, "keyframe", 1.0), image
+            return TrackedFrame(self._new_keyframe(image, guess, t_ns, capture), "keyframe", 1.0), image
         pose, fitness = self._align(self.keyframe, image, guess)
         if self.reference_fitness is None and pose is not None:
             if self.keyframe_capture is not None or capture is not None:
@@ -223,20 +222,12 @@ class KeyframeTracker:
         if pose is None:
             self.failures += 1
             # Start over from here: a keyframe the camera has left behind would keep failing.
-            tracked_from = self.keyframe_serial
-            self._new_keyframe(image, guess, t_ns)
             # Only the motion model links it to what came before: a weak edge, which a loop edge to an earlier
             # keyframe overrides (that is the relocalisation).
-            corrected = self.graph.add(self.keyframe_serial, image, guess, self._register, tracked_from, weak=True)
-            self._corrected(image, guess, corrected)
-            return TrackedFrame(corrected, "failed", fitness), image
+            return TrackedFrame(self._new_keyframe(image, guess, t_ns, weak=True), "failed", fitness), image
         rel = np.linalg.inv(self.keyframe[1]) @ pose
         far = (np.degrees(rotation_angle(rel[:3, :3])) > s.keyframe_angle_deg
                or np.linalg.norm(rel[:3, 3]) > s.keyframe_distance_m or self.since_keyframe >= s.keyframe_interval)
         if weak or far:
-            tracked_from = self.keyframe_serial
-            self._new_keyframe(image, pose, t_ns, capture)
-            corrected = self.graph.add(self.keyframe_serial, image, pose, self._register, tracked_from)
-            self._corrected(image, pose, corrected)
-            return TrackedFrame(corrected, "keyframe", fitness), image
+            return TrackedFrame(self._new_keyframe(image, pose, t_ns, capture), "keyframe", fitness), image
         return TrackedFrame(pose, "tracked", fitness), image
