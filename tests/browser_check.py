@@ -49,15 +49,17 @@ class PageVisit:
     pixel_std: float = 0.0  # over the screenshot: ~0 for a blank page
     distinct_colours: int = 0
     seconds: float = 0.0  # from navigation to "rendered" (the first view drawn)
+    drawn_after_print: list[str] = field(default_factory=list)  # with print_media
     all_seconds: float = 0.0  # from navigation to every figure drawn, scrolling to each in turn (0: not asked)
     cpu_seconds: float = 0.0  # CPU of the browser's processes over `seconds`
     all_cpu_seconds: float = 0.0  # ... over `all_seconds`
 
 
 def visit(page_path: Path, work_dir: Path, timeout_s: float = 60.0, width: int = 1280,
-          height: int = 2400, scroll: bool = True) -> PageVisit:
+          height: int = 2400, scroll: bool = True, print_media: bool = False) -> PageVisit:
     """With `scroll`, each plot box is scrolled into view in turn and waited for (figures are drawn when they come
-    near the window), then the window goes back to the top for the screenshot."""
+    near the window), then the window goes back to the top for the screenshot. With `print_media` (instead of
+    scrolling), the page is switched to print media after the first view, as printing it would."""
     from PIL import Image
     from playwright.sync_api import sync_playwright
 
@@ -81,7 +83,13 @@ def visit(page_path: Path, work_dir: Path, timeout_s: float = 60.0, width: int =
             out.rendered = page.evaluate("document.body.dataset.rendered")
             out.drawn_at_first = page.evaluate("[...document.querySelectorAll('.plot[data-drawn]')].map(e => e.id)")
             out.plots = page.evaluate("[...document.querySelectorAll('.plot')].map(e => e.id)")
-            if scroll and out.rendered == "ok":
+            if print_media and out.rendered == "ok":
+                page.emulate_media(media="print")
+                page.wait_for_selector("body[data-all-drawn], body[data-rendered=error]", state="attached",
+                                       timeout=timeout_s * 1000)
+                out.drawn_after_print = page.evaluate("[...document.querySelectorAll('.plot[data-drawn]')].map(e => e.id)")
+                page.emulate_media(media="screen")
+            elif scroll and out.rendered == "ok":
                 for div in out.plots:
                     page.evaluate(f"document.getElementById('{div}').scrollIntoView()")
                     page.wait_for_selector(f"#{div}[data-drawn], body[data-rendered=error]", state="attached",

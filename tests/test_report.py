@@ -216,3 +216,19 @@ def test_figures_are_drawn_when_scrolled_to_and_a_failing_one_is_caught(browser,
     assert v.drawn_at_first == ["plot-first"] and v.plots == ["plot-first", "plot-below", "plot-broken"]
     assert v.plot_titles == ["first", "below"]  # drawn once scrolled to
     assert v.rendered == "error" and any("dtype" in e for e in v.console_errors) and v.requests == []
+
+
+def test_printing_draws_every_figure_not_yet_scrolled_to(browser, tmp_path):
+    """A page printed before it was scrolled through would print empty boxes: print media draws them all."""
+    def figure(title):
+        return {"data": [{"type": "scatter", "x": [0, 1, 2], "y": [0, 1, 0]}],
+                "layout": {"title": {"text": title}, "height": 300}}
+
+    spacer = "<div style='height:3000px'></div>"
+    panels = [Panel(name, name, figure(name), html=spacer) for name in ("first", "second", "third")]
+    page = tmp_path / "print.html"
+    page.write_text(build_page("print", "<p>summary</p>", panels))
+    v = browser(page, tmp_path, timeout_s=120, height=900, scroll=False, print_media=True)
+    assert v.drawn_at_first == ["plot-first"]
+    assert sorted(v.drawn_after_print) == ["plot-first", "plot-second", "plot-third"]
+    assert v.plot_titles == ["first", "second", "third"] and v.console_errors == [] and v.requests == []

@@ -11,7 +11,8 @@ Figures are drawn when they come near the window (an IntersectionObserver), not 
 3-D view alone costs seconds of WebGL work, and the first view of the page (summary and top view) should
 not wait for panels nobody has scrolled to. Each plot box gets its figure's height up front, so the page
 does not jump when a figure arrives. body[data-rendered] is set once the figures in the first view are
-drawn; each drawn box gets data-drawn, and body[data-all-drawn] is set when none is left.
+drawn; each drawn box gets data-drawn, and body[data-all-drawn] is set when none is left. Printing (the
+beforeprint event, or print media) draws every figure left at once, so a printed page has no empty boxes.
 """
 
 from __future__ import annotations
@@ -82,6 +83,18 @@ function failed(err) {
     draw(e.target.id).catch(failed);
   }), {rootMargin: MARGIN_PX + "px 0px"});
   for (const div of waiting.keys()) seen.observe(document.getElementById(div));
+  const drawAllForPrint = () => {  // printing lays the page out at once, so nothing may wait to be scrolled to
+    for (const [div, figure] of [...waiting]) {
+      waiting.delete(div);
+      seen.unobserve(document.getElementById(div));
+      Plotly.newPlot(div, figure.data, figure.layout, {displaylogo: false}).then(() => {
+        document.getElementById(div).dataset.drawn = "ok";
+        if (!waiting.size) document.body.dataset.allDrawn = "ok";
+      }).catch(failed);
+    }
+  };
+  addEventListener("beforeprint", drawAllForPrint);
+  matchMedia("print").addEventListener("change", e => { if (e.matches) drawAllForPrint(); });
 })().catch(failed);
 """.replace("MARGIN_PX", str(MARGIN_PX))
 
