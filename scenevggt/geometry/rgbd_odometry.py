@@ -89,7 +89,7 @@ def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryIma
 
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
-             method: str = "hybrid", iterations: tuple[int, ...] = (30, 20, 10, 5), depth_max: float = 6.0,
+             method: str = "hybrid", iterations: tuple[int, ...] = (30, 20, 10, 3), depth_max: float = 6.0,
              min_fitness: float = 0.3, loss: Any = None) -> OdometryOutcome:
     """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess."""
     import open3d.core as o3c
@@ -113,7 +113,7 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
 
 
 def register_colour_only(source: OdometryImage, rgb: np.ndarray, K: CameraIntrinsics, init_T_source_target: np.ndarray,
-                         iterations: tuple[int, ...] = (30, 20, 10, 5), depth_max: float = 6.0,
+                         iterations: tuple[int, ...] = (30, 20, 10, 3), depth_max: float = 6.0,
                          min_fitness: float = 0.3) -> OdometryOutcome:
     """Pose of a colour-only image in an RGB-D source, by photometric alignment alone.
 

@@ -29,7 +29,7 @@ from .rgbd_odometry import OdometryImage, register, register_colour_only, wrap
 @dataclass(frozen=True)
 class TrackerSettings:
     method: str = "hybrid"
-    iterations: tuple[int, ...] = (30, 20, 10, 5)
+    iterations: tuple[int, ...] = (30, 20, 10, 3)
     depth_max: float = 6.0
     min_fitness: float = 0.3  # below: the registration failed
     # Below this fraction of the fitness of the keyframe's first registration (its near-full overlap; absolute
