@@ -20,7 +20,7 @@ from . import metadata as M
 from . import topics as T
 from .association import associate, nearest_within
 from .errors import ContractError
-from .json_messages import decode_instance_classes
+from .json_messages import decode_instance_classes, decode_instance_scores
 from .messages import (decode_calibration, decode_confidence, decode_depth, decode_instance_image, decode_pose)
 from .reader import DecodedMessage, McapFile
 from .records import CameraIntrinsics, Frame
@@ -120,7 +120,8 @@ class FrameSource:
                   T.DEPTH_CALIBRATION, T.INSTANCE_CLASSES]
         stamps: dict[str, list[int]] = {t: [] for t in wanted}
         self._calib: dict[str, list[tuple[int, CameraIntrinsics]]] = {T.COLOR_CALIBRATION: [], T.DEPTH_CALIBRATION: []}
-        self._classes: list[tuple[int, dict[int, str]]] = []
+        # (log time, (classes, scores)) of every instance-classes message; scores None where not recorded
+        self._classes: list[tuple[int, tuple[dict[int, str], dict[int, float] | None]]] = []
         checked: set[int] = set()
         for schema, channel, message in self.file._raw_iter(wanted):
             if channel.id not in checked:
@@ -135,8 +136,12 @@ class FrameSource:
                     raise ContractError(f"{self.path}: {channel.topic} at t={message.log_time} ns: {exc}") from None
                 self._calib[channel.topic].append((message.log_time, intr))
             elif channel.topic == T.INSTANCE_CLASSES:
-                self._classes.append((message.log_time, decode_instance_classes(self.file._decode(schema, channel,
-                                                                                                  message.data))))
+                msg = self.file._decode(schema, channel, message.data)
+                try:
+                    entry = (decode_instance_classes(msg), decode_instance_scores(msg))
+                except ContractError as exc:
+                    raise ContractError(f"{self.path}: {channel.topic} at t={message.log_time} ns: {exc}") from None
+                self._classes.append((message.log_time, entry))
         if not self._calib[T.COLOR_CALIBRATION]:
             raise ContractError(f"{self.path}: calibration channel {T.COLOR_CALIBRATION} has no messages")
         color = np.array(stamps[T.COLOR_IMAGE], dtype=np.int64)
@@ -181,7 +186,10 @@ class FrameSource:
         return _latest_at(entries, t) if entries else None
 
     def _classes_at(self, t: int) -> dict[int, str] | None:
-        return _latest_at(self._classes, t) if self._classes else None
+        return _latest_at(self._classes, t)[0] if self._classes else None
+
+    def _scores_at(self, t: int) -> dict[int, float] | None:
+        return _latest_at(self._classes, t)[1] if self._classes else None
 
     def __iter__(self) -> Iterator[Frame]:
         if len(self.color_ns) == 0:
@@ -269,7 +277,8 @@ class FrameSource:
         return Frame(index=index, timestamp_ns=c, rgb=rgb, intrinsics=intr, depth=depth, depth_intrinsics=depth_intr,
                      depth_timestamp_ns=self.depth_for.get(c) if depth is not None else None,
                      depth_confidence=parts.get("confidence"), gt_T_world_camera=parts.get("gt"),
-                     instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None)
+                     instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None,
+                     instance_scores=self._scores_at(c) if instances is not None else None)
 
 
 _V = TypeVar("_V")

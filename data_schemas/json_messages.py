@@ -215,6 +215,18 @@ def decode_instance_classes(msg: dict) -> dict[int, str]:
     return {int(k): v for k, v in msg.get("classes", {}).items()}
 
 
+def decode_instance_scores(msg: dict) -> dict[int, float] | None:
+    """The optional "scores" of an instance-classes message; None when the writer left them out (exact masks,
+    files written before scores existed)."""
+    scores = msg.get("scores")
+    if scores is None:
+        return None
+    try:
+        return {int(k): float(v) for k, v in scores.items()}
+    except (AttributeError, TypeError, ValueError):
+        raise ContractError(f"instance_classes.scores must map instance ids to numbers, got {scores!r}") from None
+
+
 def imu_message(sample: ImuSample) -> dict:
     msg = {"timestamp_ns": sample.timestamp_ns, "linear_acceleration": list(sample.linear_acceleration)}
     if sample.angular_velocity is not None:

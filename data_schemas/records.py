@@ -65,6 +65,9 @@ class Frame:
     gt_T_world_camera: np.ndarray | None = None  # 4x4 float64
     instance_ids: np.ndarray | None = None  # uint16 HxW, 0 = none
     instance_classes: dict[int, str] | None = None
+    # the segmenter's confidence (0..1) per instance id, when the recording carries it (None: it does not;
+    # an id missing from the dict has no score either)
+    instance_scores: dict[int, float] | None = None
 
 
 @dataclass(frozen=True)

@@ -1,7 +1,9 @@
 """Masks read from the recording's instance channel (synthetic ground truth or a `scenevggt segment` pass).
 
 The recorded ids are treated as frame-local labels: identity over time is the tracker's job, never the
-recording's, so the same code path runs on YOLO output and on ground truth.
+recording's, so the same code path runs on YOLO output and on ground truth. A mask's score is the recorded
+segmenter's confidence (the instance-classes message's "scores"), so the score-weighted class votes weigh
+recorded masks as they weigh live ones; a recording without scores (exact masks) gives every mask 1.0.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class RecordedSegmenter:
             raise PipelineError(f"segmenter 'recorded': frame {frame.index} instance image is "
                                 f"{ids.shape[1]}x{ids.shape[0]}, colour is {frame.rgb.shape[1]}x{frame.rgb.shape[0]}")
         classes = frame.instance_classes or {}
+        scores = frame.instance_scores or {}
         out = []
         present = np.flatnonzero(np.bincount(ids.ravel()))  # cheaper than np.unique on an image
         for value in present:
@@ -41,5 +44,5 @@ class RecordedSegmenter:
                 continue  # an id without a class cannot take part in class-consistent tracking
             if self.classes is not None and name not in self.classes:
                 continue
-            out.append(InstanceMask(ids == value, name, 1.0))
+            out.append(InstanceMask(ids == value, name, float(scores.get(int(value), 1.0))))
         return out
