@@ -190,8 +190,20 @@ def test_diff_reads_a_first_release_config_in_todays_layout():
     assert differences == [("config.semantics.decay.eta", 0.2, 0.1),
                            # new in the written config since the first release:
                            ("config.semantics.decay.families", None, families),
+                           ("config.semantics.reid.drift_deg_per_deg", None, 0.02),
+                           ("config.semantics.reid.drift_per_m", None, 0.02),
                            ("config.semantics.reid.families", None, families),
                            ("config.semantics.seats.min_height_fraction", None, 0.3),
+                           ("config.semantics.seats.require_seen_top", None, True),
+                           ("config.semantics.seats.top_inner_fraction", None, 0.5),
+                           ("config.semantics.seats.top_layer_m", None, 0.05),
+                           ("config.semantics.seats.top_max_tilt_deg", None, 35.0),
+                           ("config.semantics.seats.top_min_extent_m", None, 0.08),
+                           ("config.semantics.seats.top_min_points", None, 15),
+                           ("config.semantics.seats.top_min_seen", None, 3),
+                           ("config.semantics.seats.top_plane_m", None, 0.02),
+                           ("config.semantics.seats.top_samples", None, 3),
+                           ("config.semantics.seats.top_visible_share", None, 0.5),
                            ("config.semantics.tracking.families", None, families)]
 
 

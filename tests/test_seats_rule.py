@@ -29,8 +29,9 @@ def chair_points(x=0.0, y=0.0):
 
 
 def obj(oid, cls, pts, state="RECENT", conf=1.0, last_seen=10 * SEC):
+    """A remembered object; a seat's top was seen when the seat was (tests/test_seat_top.py covers the rest)."""
     return MemoryObject(oid, cls, np.asarray(pts, np.float32), np.zeros((0, 3), np.float32), 0, last_seen, 0,
-                        state=state, confidence=conf)
+                        state=state, confidence=conf, seat_top_seen_ns=last_seen)
 
 
 BAG_ON_SEAT = box_points((-0.05, -0.15, 0.48), (0.15, 0.15, 0.85))

@@ -30,6 +30,7 @@ class MemoryObject:
     moved_from: int | None = None  # set on the newcomer of such a pair
     observed_frames: list[int] = field(default_factory=list)  # frame times it was observed (bounded, newest last)
     class_votes: dict[str, float] = field(default_factory=dict)  # summed mask scores per class it was seen as
+    seat_top_seen_ns: int | None = None  # a seat: when its top was last seen unoccluded (semantics/seat_top.py)
     MAX_OBSERVED_FRAMES = 512
 
     def vote_class(self, votes: dict[str, float]) -> None:

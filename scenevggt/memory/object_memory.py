@@ -63,6 +63,8 @@ class ObjectMemory:
         keep.last_seen_ns = max(keep.last_seen_ns, drop.last_seen_ns)
         keep.note_observed(drop.observed_frames)
         keep.vote_class(drop.class_votes)
+        if drop.seat_top_seen_ns is not None:
+            keep.seat_top_seen_ns = max(keep.seat_top_seen_ns or drop.seat_top_seen_ns, drop.seat_top_seen_ns)
         if drop.last_seen_block > keep.last_seen_block:
             keep.last_seen_block = drop.last_seen_block
             keep.state, keep.confidence = drop.state, drop.confidence

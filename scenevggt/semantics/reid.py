@@ -2,7 +2,8 @@
 
 Two tests, each class-consistent (classes of one confusable family count as one: class_families.py): the 3D IoU of the axis-aligned boxes of the point clouds, and the
 Chamfer distance between per-frame median points (the new tracklet's, up to one per frame, against the
-object's stored history) under a threshold (0.3 m).
+object's stored history) under a threshold (0.3 m), which widens with the pose uncertainty since the object
+was last seen (`ReidTarget.slack_m`).
 """
 
 from __future__ import annotations
@@ -79,6 +80,9 @@ class ReidTarget:
     # the Chamfer test (same place) may bring it back; box overlap would let a big or bled box at another
     # seat swallow it, and its "moved" or "removed" event would never be sent
     missed: bool = False
+    # how far the pose uncertainty since it was last seen may have moved it (odometer.py): the Chamfer gate
+    # widens by this
+    slack_m: float = 0.0
 
 
 @dataclass
@@ -95,6 +99,10 @@ class ReidParams:
     chamfer_mode: ChamferMode = "mean"  # "mean" (paper: Chamfer) or "min" (authors: min of directed means)
     use_median: bool = True  # the per-frame descriptor: median point (paper) or mean point (authors)
     families: Families = CONFUSABLE  # classes that match each other (chair <-> couch, backpack <-> handbag)
+    # ours (issue 12): the Chamfer gate of an object widens with the block's pose uncertainty and with the drift
+    # the camera's motion since its last sighting may carry (odometer.py): per metre walked and per degree turned
+    drift_per_m: float = 0.02
+    drift_deg_per_deg: float = 0.02
 
 
 def match_score(c: ReidCandidate, t: ReidTarget, params: ReidParams) -> tuple[bool, float, float]:
@@ -105,7 +113,7 @@ def match_score(c: ReidCandidate, t: ReidTarget, params: ReidParams) -> tuple[bo
     if not compatible(c.class_name, t.class_name, params.families):
         return False, float("inf"), 0.0
     d = chamfer_distance(c.medians, t.medians, params.chamfer_mode)
-    ok = d <= params.chamfer_threshold_m
+    ok = d <= params.chamfer_threshold_m + t.slack_m
     overlap = 0.0
     if params.use_iou and not t.missed:
         overlap = box_iou(c.box_min, c.box_max, t.box_min, t.box_max)

@@ -8,7 +8,9 @@ bag on the floor beside it or a person standing next to it does not. A second te
 only around their occupant (a chair hidden by the person on it shows just its legs, whose footprint
 is too small for the column test): the seat is occupied when at least `contact_fraction` of the seat's
 points lie within `contact_m` of the occupant's points. A seat not observed within
-`max_age_s` of the query time is "unknown": we cannot claim it is still free.
+`max_age_s` of the query time is "unknown": we cannot claim it is still free. Nor is a seat "free" whose
+top (seat_top.py) was not seen unoccluded within `max_age_s`: what sits on a seat hidden behind a front
+chair was never seen, so no occupant says it is taken; such a seat is "unknown" (`require_seen_top`).
 """
 
 from __future__ import annotations
@@ -39,6 +41,17 @@ class SeatRule:
     contact_m: float = 0.1  # contact test: seat points this close to an occupant ...
     contact_fraction: float = 0.5  # ... making up this share of the seat's points occupy it
     occupant_min_confidence: float = 0.5  # a remembered occupant decayed to this or below is probably gone
+    # "free" needs the seat top seen unoccluded within max_age_s (seat_top.py); False: the seat seen at all
+    require_seen_top: bool = True
+    top_samples: int = 3  # seat-top samples per horizontal axis ...
+    top_inner_fraction: float = 0.5  # ... over this central share of the footprint (a back rest sits at its edge)
+    top_layer_m: float = 0.05  # the surface seen there must lie within this of the seat height
+    top_plane_m: float = 0.02  # the seat surface: the plane holding most seat points within this ...
+    top_max_tilt_deg: float = 35.0  # ... tilted at most this from the estimated up (which the camera pitch biases)
+    top_min_points: int = 15  # ... and at least this many of them (of up to 512 tested)
+    top_min_extent_m: float = 0.08  # seat-surface points spanning less than this both ways are no seat top
+    top_visible_share: float = 0.5  # the top is seen when this share of its samples with a depth is ...
+    top_min_seen: int = 3  # ... and at least this many samples are
 
 
 def gravity_basis(up: np.ndarray) -> np.ndarray:
@@ -116,7 +129,9 @@ def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray
     for seat in seats:
         occ = [oid for oid, pts in occupants if _near(seat.points, pts) and occupies(seat.points, pts, up, rule)]
         recent = (now_ns - seat.last_seen_ns) <= rule.max_age_s * 1e9
-        status = "occupied" if occ and recent else ("free" if recent else "unknown")
+        top_seen = not rule.require_seen_top or (seat.seat_top_seen_ns is not None
+                                                 and (now_ns - seat.seat_top_seen_ns) <= rule.max_age_s * 1e9)
+        status = "occupied" if occ and recent else ("free" if recent and top_seen else "unknown")
         pos = seat.position
         dist, bearing = distance_and_bearing(T_user, pos)
         answers.append(SeatAnswer(seat.object_id, seat.class_name, status, vec3(pos), dist,

@@ -15,6 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
+from data_schemas.camera import DepthTolerance
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer, vec3
 from data_schemas.transforms import relative_rotation_angles_deg
 from scenevggt.memory.change_detector import DecayRules, FrameView, pair_moved, update_unobserved
@@ -29,6 +30,8 @@ from .ego import distance_and_bearing
 from .lifting import lift_mask
 from .masks import InstanceMask, cut_by_border, erode_masks
 from .reid import ReidCandidate, ReidParams, ReidTarget, assign_reid, match_score
+from .odometer import Odometer, drift_m
+from .seat_top import seat_top_samples, seat_top_seen_share
 from .seats import SeatRule, seat_answers
 from .segmenter import Segmenter, build_segmenter
 from .tracking import ListTracking, Tracklet, TrackingParams, track_list
@@ -93,6 +96,8 @@ class SemanticStage:
         self._cache: dict[int, _CachedFrame] = {}
         self._pending: list[list] = []  # deferred new-object candidates: [class, position, blocks deferred]
         self._pending_seen: list[list] = []
+        self._block_points: dict[int, np.ndarray] = {}  # object id -> the points it was observed with this block
+        self._odometer = Odometer()
         self._up_sum = np.zeros(3)
         # the config's sections are the rules; `rules` fills in the fields that follow a stage setting
         self._tracking: TrackingParams = config.rules("tracking")
@@ -133,6 +138,8 @@ class SemanticStage:
 
         t0 = time.perf_counter()
         self._pending_seen = []
+        self._block_points = {}
+        self._odometer.add([f.timestamp_ns for f in block.frames], block.T_world_camera_raw)
         ids, events = self._assign_ids(block, masks, tracking, lifted)
         self._pending = self._pending_seen  # deferred candidates not seen again are forgotten
         events += self._merge_duplicates(block)
@@ -145,7 +152,8 @@ class SemanticStage:
         block_ts = self._block_ts(block)
         observed = {self.memory.resolve(ids[t.index]) for t in tracking.tracklets
                     if ids[t.index] and _seen_in(lifted[t.index], block_ts)}
-        events += update_unobserved(self.memory, observed, views, self._block_rules(block), now_ns)
+        block_rules = self._block_rules(block)
+        events += update_unobserved(self.memory, observed, views, block_rules, now_ns)
         events += pair_moved(self.memory, self._decay, now_ns)
         timings["semantics.memory_s"] = time.perf_counter() - t0
 
@@ -155,10 +163,16 @@ class SemanticStage:
         T_user = block.T_world_camera_raw[-1]
         objects = self._object_states(T_user)
         self._up_sum += -block.T_world_camera_raw[block.num_keyframes:, :3, 1].sum(axis=0)
+        t_top = time.perf_counter()
+        self._note_seat_tops(views, block_rules, now_ns,
+                             self._untracked_points(block, masks, tracking, self._seats.seat_classes))
+        timings["semantics.seat_top_s"] = time.perf_counter() - t_top
         seats = seat_answers(self.memory.live(), T_user, self.world_up(), now_ns, self._seats,
                              self._untracked_occupants(block, masks, tracking))
         timings["semantics.ego_s"] = time.perf_counter() - t0
 
+        live = self.memory.live()
+        self._odometer.forget(min(((o.observed_frames or [o.first_seen_ns])[-1] for o in live), default=now_ns))
         timings["semantics.total_s"] = time.perf_counter() - t_all
         timings["semantics.objects"] = float(len(self.memory.objects))
         timings["semantics.memory_points"] = float(self.memory.total_points())
@@ -247,7 +261,8 @@ class SemanticStage:
             if obj.object_id in claimed:
                 continue
             lo, hi = obj.box(q)
-            targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi, _missed(obj)))
+            targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi, _missed(obj),
+                                      self._reid_slack(obj, block)))
         matches = assign_reid(cands, targets, self._reid) if cands and targets else [None] * len(cands)
         for (i, lf), match in zip(fresh, matches):
             seen_block = [ts for ts in lf.frame_ts if ts in block_ts]
@@ -292,6 +307,22 @@ class SemanticStage:
             if e.position is None:
                 e.position = vec3(self.memory.objects[e.object_id].position)
         return ids, events
+
+    def _reid_slack(self, obj: MemoryObject, block: BlockGeometry) -> float:
+        """How much wider than `chamfer_threshold_m` the object's re-identification gate is: the block's pose
+        uncertainty (raw poses against the smoothed ones, as `_block_rules`) plus the drift the camera's motion
+        since the object's points were last added may carry (odometer.py), both at the object's distance; the whole
+        gate stays within `ambiguity_radius_m` (nearer, a same-class view may be that object: `_defer`)."""
+        r = self._reid
+        rules = self._block_rules(block)
+        dist = float(np.linalg.norm(obj.position - block.T_world_camera_raw[-1, :3, 3]))
+        if not np.isfinite(dist):
+            return 0.0
+        # since its points were last added (an untracked mask over it refreshes last_seen_ns, not its points)
+        path_m, turn_deg = self._odometer.since(obj.observed_frames[-1] if obj.observed_frames else obj.first_seen_ns)
+        slack = (rules.pose_sigma_m + dist * float(np.tan(np.radians(rules.pose_sigma_deg)))
+                 + drift_m(path_m, turn_deg, dist, r.drift_per_m, r.drift_deg_per_deg))
+        return float(np.clip(slack, 0.0, max(0.0, self.config.ambiguity_radius_m - r.chamfer_threshold_m)))
 
     def _defer(self, class_name: str, lf: _Lifted, claimed: set[int]) -> bool:
         """Found no object yet on an ambiguous first view — one cut by the image border, or one near a
@@ -356,9 +387,15 @@ class SemanticStage:
             return
         self.memory.add_observation(obj, lf.points, lf.medians, max(seen_block), block.block_index)
         obj.note_observed(seen_block)
+        self._block_points[obj.object_id] = lf.points
 
     def _untracked_occupants(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[np.ndarray]:
         """3D points of the latest frame's occupant-class masks that got no id (they still take a seat)."""
+        return self._untracked_points(block, masks, tracking, self.config.seats.occupant_classes)
+
+    def _untracked_points(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking,
+                          classes: Sequence[str]) -> list[np.ndarray]:
+        """3D points of the latest frame's masks of these classes that got no id."""
         s = len(block.frames) - 1
         if s < block.num_keyframes:
             return []
@@ -366,7 +403,7 @@ class SemanticStage:
         out = []
         for m_idx, t_idx in enumerate(tracking.assignment[s]):
             m = masks[s][m_idx]
-            if t_idx >= 0 or m.class_name not in c.seats.occupant_classes:
+            if t_idx >= 0 or m.class_name not in classes:
                 continue
             conf = block.depth_conf[s] if block.depth_conf is not None else None
             out.append(lift_mask(m.mask, block.depth[s], conf, block.intrinsics[s], block.T_world_camera_raw[s],
@@ -385,6 +422,42 @@ class SemanticStage:
         dr = float(np.max(relative_rotation_angles_deg(raw[:, :3, :3], smooth[:, :3, :3])))
         return replace(self._decay, pose_sigma_m=self._decay.pose_sigma_m + dt,
                        pose_sigma_deg=self._decay.pose_sigma_deg + dr)
+
+    def _note_seat_tops(self, views: list[FrameView], rules: DecayRules, now_ns: int,
+                        untracked: Sequence[np.ndarray] = ()) -> None:
+        """Remember, per seat, the last frame of the block that saw its top unoccluded (seat_top.py), with the
+        block's depth tolerance (it grows with distance and the block's pose uncertainty). The seat surface
+        is found in the points the seat was observed with in this block when it was (what the cameras show
+        now, in this block's poses: a chair whose sitter just left has a history of legs and back only), else
+        in the latest frame's untracked seat-class masks whose points centre inside its box grown by the
+        re-identification radius (a chair coming back into view is first seen by those), else in its
+        remembered points."""
+        rule = self._seats
+        if not rule.require_seen_top or not views:
+            return
+        up = self.world_up()
+        tolerance = DepthTolerance(rules.depth_tolerance_m + rules.pose_sigma_m, rules.depth_tolerance_per_m)
+        now_points = {self.memory.resolve(k): v for k, v in self._block_points.items()}
+        newest_first = sorted(views, key=lambda v: -v.timestamp_ns)
+        for obj in self.memory.live():
+            if obj.class_name not in rule.seat_classes or obj.state == REMOVED or (
+                    now_ns - obj.last_seen_ns > rule.max_age_s * 1e9):
+                continue  # not seen recently: "unknown" whatever its top shows
+            pts = now_points.get(obj.object_id)
+            if pts is None:
+                lo, hi = obj.box(self.config.box_quantile)
+                grow = self._reid.chamfer_threshold_m
+                near = [p for p in untracked if len(p) and np.all(np.abs(np.median(p, axis=0) - 0.5 * (lo + hi))
+                                                                  <= 0.5 * (hi - lo) + grow)]
+                pts = np.concatenate(near) if near else obj.points
+            top = seat_top_samples(pts, up, rule)
+            if top is None:
+                continue
+            for view in newest_first:
+                if seat_top_seen_share(top[0], top[1], view.T_world_camera, view.intrinsics, view.depth,
+                                       tolerance, rule) >= rule.top_visible_share:
+                    obj.seat_top_seen_ns = max(obj.seat_top_seen_ns or view.timestamp_ns, view.timestamp_ns)
+                    break
 
     def _views(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking) -> list[FrameView]:
         start = block.num_keyframes
