@@ -63,7 +63,8 @@ def test_result_shapes_and_ids():
     chair = next(o for o in r.objects if o.object_id == chair_id)
     assert chair.state == "RECENT" and chair.position[2] == pytest.approx(3.0, abs=0.01)
     assert sorted(e.kind for e in r.events) == ["appeared", "appeared"]
-    assert [s.seat_id for s in r.seats] == [chair_id] and r.seats[0].status == "free"
+    # the "chair" is a flat patch on the wall: no seat top was seen, so it is not called free (seat_top.py)
+    assert [s.seat_id for s in r.seats] == [chair_id] and r.seats[0].status == "unknown"
     assert r.seats[0].distance_m == pytest.approx(np.linalg.norm(chair.position), rel=1e-6)
     for key in ("semantics.segment_s", "semantics.track_backend_s", "semantics.lift_s", "semantics.reid_s",
                 "semantics.memory_s", "semantics.total_s"):
