@@ -40,7 +40,6 @@ class TrackerSettings:
     keyframe_interval: int = 30  # ... or after this many frames
     edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     compensate_depth_time: bool = True
-    realign_px: float = 1.0  # align a keyframe's first frame again when re-timing moved depth by more than this
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
@@ -53,20 +52,6 @@ class TrackedFrame:
     T_world_camera: np.ndarray
     status: str  # "keyframe" | "tracked" | "colour_only" | "failed" | "first"
     fitness: float
-
-
-#: The nearest depth a Kinect-class sensor measures: bounds how far a translation moves a depth pixel.
-NEAR_DEPTH_M = 0.5
-
-
-def _retiming_shift_px(capture: "Capture | None", used: Velocity, measured: Velocity) -> float:
-    """How far (pixels, at most) re-timing a capture's depth with `measured` instead of `used` moves it."""
-    if capture is None:
-        return 0.0
-    _, _, K, t_colour_ns, t_depth_ns = capture
-    rotation = float(np.linalg.norm(measured.angular - used.angular))
-    translation = float(np.linalg.norm(measured.linear - used.linear)) / NEAR_DEPTH_M
-    return (rotation + translation) * abs(t_depth_ns - t_colour_ns) * 1e-9 * K.fx
 
 
 def reject_depth_edges(depth: np.ndarray, jump: float) -> np.ndarray:
@@ -93,7 +78,6 @@ class KeyframeTracker:
         self.reference_fitness: float | None = None  # fitness of the first registration against the keyframe
         self.keyframe_capture: Capture | None = None
         self.keyframe_time = 0
-        self.keyframe_velocity = Velocity.zero()
         self.previous: tuple[OdometryImage | None, np.ndarray, int] | None = None  # image, pose, t_ns
         self.last_depth: tuple[OdometryImage, np.ndarray] | None = None
         self.velocity = Velocity.zero()
@@ -184,7 +168,6 @@ class KeyframeTracker:
         tracked_from = self.keyframe_serial if self.keyframe is not None else None
         self.keyframe_serial += 1
         self.keyframe_time = t_ns
-        self.keyframe_velocity = self.velocity  # the motion its depth was re-timed with
         self.keyframe_capture = capture  # raw inputs while its depth awaits a better velocity
         self.since_keyframe = 0
         self.reference_fitness = None
@@ -218,20 +201,14 @@ class KeyframeTracker:
         pose, fitness = self._align(self.keyframe, image, guess)
         if self.reference_fitness is None and pose is not None:
             if self.keyframe_capture is not None or capture is not None:
-                # Re-time both depths with the motion just measured from the keyframe, and align again only where
-                # that moves depth by more than a pixel (the first keyframe, made with no velocity at all; a sudden
-                # turn): a second alignment on every keyframe was worse on TUM fr1/rpy (drift 2.81 vs 2.54 deg and
-                # 44 vs 41 mm per second) and on the realistic scene, and cost 0.2 registrations a frame.
+                # Re-time both depths with the motion just measured from the keyframe, and align again.
                 assert self.keyframe is not None
                 velocity = Velocity.between(self.keyframe[1], pose, (t_ns - self.keyframe_time) * 1e-9)
-                moved_px = max(_retiming_shift_px(self.keyframe_capture, self.keyframe_velocity, velocity),
-                               _retiming_shift_px(capture, self.velocity, velocity))
                 if self.keyframe_capture is not None:
                     self._refresh_keyframe(velocity)
                 if capture is not None:
                     image = self._image(*capture, velocity)
-                if moved_px > s.realign_px:
-                    pose, fitness = self._align(self.keyframe, image, pose)
+                pose, fitness = self._align(self.keyframe, image, pose)
             self.reference_fitness = fitness
             self.graph.set_reference_fitness(self.keyframe_serial, fitness)
         weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
