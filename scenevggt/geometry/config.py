@@ -73,7 +73,7 @@ class GeometryConfig:
     rgbd_keyframe_interval: int = 30  # at most this many frames are tracked against one keyframe
     rgbd_keyframe_angle_deg: float = 10.0  # a new keyframe beyond this rotation from the current one
     rgbd_keyframe_distance_m: float = 0.10  # ... or this translation
-    rgbd_min_fitness: float = 0.3  # below this inlier fraction a registration counts as failed
+    rgbd_min_fitness: float = 0.3  # below this inlier fraction (of the pixels with depth) a registration failed
     # Below this fraction of the keyframe's first fitness (fast turns: the overlap shrinks) the frame is also
     # registered against the frame just before it (the better is kept) and becomes the keyframe.
     rgbd_renew_overlap: float = 0.8

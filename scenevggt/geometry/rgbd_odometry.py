@@ -88,10 +88,22 @@ def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryIma
     return OdometryImage(image, K, np.asarray(rgb, dtype=np.uint8), np.asarray(depth, dtype=np.float32))
 
 
+def valid_depth_fraction(image: OdometryImage, depth_max: float) -> float:
+    """The fraction of pixels with usable depth (0 < z <= depth_max); at least one pixel's worth."""
+    z = image.depth if image.depth is not None else image.rgbd.depth.as_tensor().numpy()
+    valid = np.count_nonzero((z > 0) & (z <= depth_max))  # NaN compares False
+    return max(valid, 1) / z.size
+
+
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
              method: str = "hybrid", iterations: tuple[int, ...] = (30, 20, 10, 3), depth_max: float = 6.0,
              min_fitness: float = 0.3, loss: Any = None) -> OdometryOutcome:
-    """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess."""
+    """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess.
+
+    The fitness is the inlier fraction of the source's pixels WITH depth (Open3D counts inliers over all
+    pixels): a Kinect that loses the far wall and dark surfaces delivers depth on maybe 40 % of the image,
+    and a fixed threshold on Open3D's number would then call good registrations failed.
+    """
     import open3d.core as o3c
     from open3d.t.pipelines import odometry
 
@@ -108,7 +120,7 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
     except RuntimeError:  # singular system: too little structure or overlap
         return OdometryOutcome(np.array(init_T_source_target, dtype=np.float64), 0.0, False)
     T = np.linalg.inv(result.transformation.numpy().astype(np.float64))
-    fitness = float(result.fitness)
+    fitness = float(result.fitness) / valid_depth_fraction(source, depth_max)
     return OdometryOutcome(T, fitness, bool(np.isfinite(T).all() and fitness >= min_fitness))
 
 

@@ -145,6 +145,8 @@ class KeyframeTracker:
             self._correction = None
         if result.status != "failed":
             self.velocity = Velocity.between(T_prev, result.T_world_camera, (t_colour_ns - t_prev) * 1e-9)
+        else:  # a failed frame's pose is the extrapolation itself: extrapolating again would run further off
+            self.velocity = Velocity.zero()
         self.previous = (image, result.T_world_camera, t_colour_ns)
         if image is not None:
             self.last_depth = (image, result.T_world_camera)
