@@ -91,8 +91,8 @@ def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryIma
 def valid_depth_fraction(image: OdometryImage, depth_max: float) -> float:
     """The fraction of pixels with usable depth (0 < z <= depth_max); at least one pixel's worth."""
     z = image.depth if image.depth is not None else image.rgbd.depth.as_tensor().numpy()
-    valid = np.count_nonzero((z > 0) & (z <= depth_max))  # NaN compares False
-    return max(valid, 1) / z.size
+    valid = int(np.count_nonzero((z > 0) & (z <= depth_max)))  # NaN compares False
+    return max(valid, 1) / int(z.size)
 
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
