@@ -110,7 +110,8 @@ def midtone_fraction(png: Path) -> float:
 
 
 EMPTY_STATES = ("Waiting for", "do not exist", "No messages", "not found", "Select a topic", "Unsupported")
-FILLED_FRACTION = 0.008  # measured: empty plots / images 0.05-0.2 %, drawn ones 1.2 % and more
+FILLED_FRACTION = 0.004  # measured: empty plots / images 0.05-0.2 %, drawn ones 0.75 % and more (the pose-error
+# plot of a well-tracked demo: two thin lines, one flat on the axis)
 
 
 def panel_looks_filled(text: str, shot: Path) -> bool:
