@@ -254,6 +254,7 @@ class SemanticStage:
         # re-identification of the new tracklets against the memory (class-consistent, one-to-one)
         q = self.config.box_quantile
         cands, targets = [], []
+        rules = self._block_rules(block)  # once per block, not once per remembered object
         for i, lf in fresh:
             lo, hi = robust_box(lf.points, q)
             cands.append(ReidCandidate(tracking.tracklets[i].class_name, lf.medians, lo, hi))
@@ -262,7 +263,7 @@ class SemanticStage:
                 continue
             lo, hi = obj.box(q)
             targets.append(ReidTarget(obj.object_id, obj.class_name, obj.medians, lo, hi, _missed(obj),
-                                      self._reid_slack(obj, block)))
+                                      self._reid_slack(obj, block, rules)))
         matches = assign_reid(cands, targets, self._reid) if cands and targets else [None] * len(cands)
         for (i, lf), match in zip(fresh, matches):
             seen_block = [ts for ts in lf.frame_ts if ts in block_ts]
@@ -308,13 +309,12 @@ class SemanticStage:
                 e.position = vec3(self.memory.objects[e.object_id].position)
         return ids, events
 
-    def _reid_slack(self, obj: MemoryObject, block: BlockGeometry) -> float:
+    def _reid_slack(self, obj: MemoryObject, block: BlockGeometry, rules: DecayRules) -> float:
         """How much wider than `chamfer_threshold_m` the object's re-identification gate is: the block's pose
         uncertainty (raw poses against the smoothed ones, as `_block_rules`) plus the drift the camera's motion
         since the object's points were last added may carry (odometer.py), both at the object's distance; the whole
         gate stays within `ambiguity_radius_m` (nearer, a same-class view may be that object: `_defer`)."""
         r = self._reid
-        rules = self._block_rules(block)
         dist = float(np.linalg.norm(obj.position - block.T_world_camera_raw[-1, :3, 3]))
         if not np.isfinite(dist):
             return 0.0
