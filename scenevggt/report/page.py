@@ -58,16 +58,16 @@ function failed(err) {
   document.head.appendChild(lib);
   const waiting = new Map(JSON.parse(await inflate("figures-gz")).map(f => [f.div, f.figure]));
   let queue = Promise.resolve();  // one figure at a time, in the order they are asked for
+  const plot = (div, figure) => Plotly.newPlot(div, figure.data, figure.layout, {responsive: true, displaylogo: false})
+    .then(() => {
+      document.getElementById(div).dataset.drawn = "ok";
+      if (!waiting.size) document.body.dataset.allDrawn = "ok";
+    });
   const draw = div => {
     const figure = waiting.get(div);
     if (!figure) return queue;
     waiting.delete(div);
-    const drawn = queue.then(() => Plotly.newPlot(div, figure.data, figure.layout, {responsive: true,
-                                                                                    displaylogo: false}))
-      .then(() => {
-        document.getElementById(div).dataset.drawn = "ok";
-        if (!waiting.size) document.body.dataset.allDrawn = "ok";
-      });
+    const drawn = queue.then(() => plot(div, figure));
     queue = drawn.catch(() => {});  // a figure that fails is reported (below), the next ones are still drawn
     return drawn;
   };
@@ -87,10 +87,7 @@ function failed(err) {
     for (const [div, figure] of [...waiting]) {
       waiting.delete(div);
       seen.unobserve(document.getElementById(div));
-      Plotly.newPlot(div, figure.data, figure.layout, {displaylogo: false}).then(() => {
-        document.getElementById(div).dataset.drawn = "ok";
-        if (!waiting.size) document.body.dataset.allDrawn = "ok";
-      }).catch(failed);
+      plot(div, figure).catch(failed);
     }
   };
   addEventListener("beforeprint", drawAllForPrint);
