@@ -6,13 +6,12 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 import pytest
 
 from scenevggt.cli import main
 from scenevggt.eval.evaluate import EvalOptions, evaluate
-from test_batch_support import assert_same_replay, make_synth_inputs
+from test_batch_support import assert_same_replay, make_synth_inputs, tiny_suite
 
 FLAGS = ["--segmenter", "recorded"]
 
@@ -57,8 +56,9 @@ def test_local_engine_outputs_equal_sequential_replays(sessions, tmp_path, capsy
 
 
 def test_regression_suite_passes_on_the_local_engine(tmp_path, capsys):
-    suite = Path(__file__).parent / "regression"
-    assert main(["regress", str(suite), "--engine", "local", "--work", str(tmp_path)]) == 0
+    suite = tiny_suite(tmp_path / "suite")  # the project's own suite runs sequentially in test_regression_suite
+    capsys.readouterr()
+    assert main(["regress", str(suite), "--engine", "local", "--work", str(tmp_path / "work")]) == 0
     printed = capsys.readouterr().out
-    assert "PASS  synthetic-short:" in printed and "1 recordings: 1 passed, 0 regressed" in printed
-    assert "entry            status  summary" in printed  # the one table
+    assert "PASS  tiny:" in printed and "1 recordings: 1 passed, 0 regressed" in printed
+    assert "entry  status  summary" in printed  # the one table

@@ -6,16 +6,14 @@ from __future__ import annotations
 
 import json
 import os
-from pathlib import Path
 
 import pytest
 import ray
 
 from replay_testkit import make_input
 from scenevggt.cli import main
-from test_batch_support import DIE_MARKER_ENV, assert_same_replay, make_synth_inputs, worker_env
+from test_batch_support import DIE_MARKER_ENV, assert_same_replay, make_synth_inputs, tiny_suite, worker_env
 
-SUITE = Path(__file__).parent / "regression"
 
 
 @pytest.fixture(scope="module")
@@ -66,7 +64,9 @@ def test_ray_retries_a_task_whose_worker_was_killed(local_ray, tmp_path, capsys)
 
 
 def test_regression_suite_passes_on_ray(local_ray, tmp_path, capsys):
-    assert main(["regress", str(SUITE), "--engine", "ray", "--work", str(tmp_path)]) == 0
+    suite = tiny_suite(tmp_path / "suite")  # the project's own suite runs sequentially in test_regression_suite
+    capsys.readouterr()
+    assert main(["regress", str(suite), "--engine", "ray", "--work", str(tmp_path / "work")]) == 0
     printed = capsys.readouterr().out
-    assert "PASS  synthetic-short:" in printed and "1 recordings: 1 passed, 0 regressed" in printed
-    assert (tmp_path / "synthetic-short.mcap").is_file()
+    assert "PASS  tiny:" in printed and "1 recordings: 1 passed, 0 regressed" in printed
+    assert (tmp_path / "work" / "tiny.mcap").is_file()

@@ -62,6 +62,20 @@ def make_synth_inputs(folder: Path, count: int = 4, frames: int = 20) -> list[Pa
     return paths
 
 
+def tiny_suite(folder: Path) -> Path:
+    """A regression suite like the project's (real pipeline, realistic synthetic scene) but 20 frames at 128x96,
+    its golden written by a sequential `regress --update`: what an engine's run must then pass."""
+    from scenevggt.cli import main
+
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "suite.toml").write_text(
+        '[defaults]\nset = ["threads=1", "semantics.segmenter=recorded"]\n'
+        '[[recording]]\nname = "tiny"\ngolden = "golden/tiny.mcap"\n'
+        'synth = { seed = 1, frames = 20, width = 128, height = 96, sensor = "kinect", masks = "noisy" }\n')
+    assert main(["regress", str(folder), "--update", "--work", str(folder / "update")]) == 0
+    return folder
+
+
 def worker_env() -> dict[str, str]:
     """What a worker process needs to import this tree and the test kits (Ray workers do not get our sys.path)."""
     parts = [str(REPO), str(TESTS)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]

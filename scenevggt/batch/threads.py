@@ -1,13 +1,15 @@
 """Pin a task's threads so that parallel tasks do not fight over the same cores.
 
 Environment variables reach thread pools started later (OpenMP in Open3D / torch, BLAS); torch and OpenCV
-are also told directly, since they may be initialised already. Outputs do not depend on the thread count
-(the batch tests compare against plain replays run with the default count).
+are also told directly when they are loaded already (importing torch just to tell it would cost a CPU worker
+seconds of start-up, and its determinism step more: see `replay.determinism`). Outputs do not depend on the
+thread count (the batch tests compare against plain replays run with the default count).
 """
 
 from __future__ import annotations
 
 import os
+import sys
 
 THREAD_ENV = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
@@ -32,12 +34,9 @@ def pin_threads(threads: int) -> None:
         cv2.setNumThreads(threads)
     except ImportError:  # pragma: no cover - opencv is a core dependency
         pass
-    try:
-        import torch
-
+    torch = sys.modules.get("torch")
+    if torch is not None:  # not loaded yet: it reads OMP_NUM_THREADS when it is
         torch.set_num_threads(threads)
-    except ImportError:  # pragma: no cover - torch is a core dependency
-        pass
 
 
 _pinned: int | None = None
