@@ -123,7 +123,15 @@ class FrameSource:
         # (log time, (classes, scores)) of every instance-classes message; scores None where not recorded
         self._classes: list[tuple[int, tuple[dict[int, str], dict[int, float] | None]]] = []
         checked: set[int] = set()
-        for schema, channel, message in self.file._raw_iter(wanted):
+        decoded = [*self._calib, T.INSTANCE_CLASSES]
+        indexed = self.file.log_times([t for t in wanted if t not in decoded])
+        if indexed is not None:  # the stamps from the index; only the few decoded channels are read
+            types = self.file.channel_types()
+            for topic, times in indexed.items():
+                stamps[topic] = times
+                if times:
+                    _check_channel_type(self.path, topic, *types[topic])
+        for schema, channel, message in self.file._raw_iter(decoded if indexed is not None else wanted):
             if channel.id not in checked:
                 _check_channel_type(self.path, channel.topic, schema.name if schema else "", channel.message_encoding)
                 checked.add(channel.id)

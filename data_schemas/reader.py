@@ -223,6 +223,42 @@ class McapFile:
             r[1] = max(r[1], message.log_time)
         return {k: (v[0], v[1]) for k, v in ranges.items()}
 
+    def log_times(self, topics: Iterable[str]) -> dict[str, list[int]] | None:
+        """Log times per topic in log-time order (ties in file order), read from the message index records
+        after each chunk, without decompressing a byte of payload; None when the file has no usable index
+        (then scan the messages). For the first pass over a long recording, where a full read costs seconds.
+        """
+        wanted = {cid: ch.topic for cid, ch in (self._summary.channels.items() if self._summary else ())
+                  if ch.topic in set(topics)}
+        chunks = self._chunk_indexes()
+        if not chunks or any(not c.message_index_offsets for c in chunks):
+            return None
+        found: dict[str, list[tuple[int, int, int]]] = {topic: [] for topic in set(topics)}
+        try:
+            with open(self.path, "rb") as f:
+                for n, chunk in enumerate(chunks):
+                    for cid, offset in chunk.message_index_offsets.items():
+                        if cid not in wanted:
+                            continue
+                        f.seek(offset)
+                        record = next(StreamReader(f, skip_magic=True).records)
+                        if not isinstance(record, MessageIndex) or record.channel_id != cid:
+                            return None
+                        found[wanted[cid]].extend((int(t), n, int(o)) for t, o in record.records)
+        except (*_DAMAGE, StopIteration):
+            return None
+        return {topic: [t for t, _, _ in sorted(entries)] for topic, entries in found.items()}
+
+    def channel_types(self) -> dict[str, tuple[str, str]]:
+        """(schema name, message encoding) per topic, from the summary; empty without one."""
+        if self._summary is None:
+            return {}
+        out = {}
+        for ch in self._summary.channels.values():
+            schema = self._summary.schemas.get(ch.schema_id)
+            out[ch.topic] = (schema.name if schema else "", ch.message_encoding)
+        return out
+
     def topics(self) -> set[str]:
         if self._summary is not None:
             return {c.topic for c in self._summary.channels.values()}

@@ -36,6 +36,7 @@ class GeometryConfig:
     # of each of k equal segments; "previous_block" = all n frames of the previous block (authors' code, k = n).
     keyframe_strategy: KeyframeStrategy = "orb"
     orb_features: int = 5000  # ORB detector cap (cv2.ORB_create nfeatures); high so counts rarely saturate
+    orb_width: int = 320  # count ORB features on the image reduced to this width (0 = full size): 3x cheaper at 640
 
     # Metric scale. "auto": sensor depth when every list frame has it, else keyframe depths (monocular);
     # a metric backend (rgbd) needs no scale. "sensor" / "keyframes" force one; "none" keeps the backend's.
@@ -100,6 +101,8 @@ class GeometryConfig:
             problems.append(f"conf_drop_fraction must be in [0, 1) (got {self.conf_drop_fraction})")
         if self.ccma_w_ma < 0 or self.ccma_w_cc < 0:
             problems.append("ccma widths must be >= 0")
+        if self.orb_width < 0:
+            problems.append(f"orb_width must be >= 0 (got {self.orb_width})")
         if self.voxel_size <= 0 or self.map_stride < 1:
             problems.append("voxel_size must be > 0 and map_stride >= 1")
         if self.rgbd_width < 0 or not self.rgbd_iterations or min(self.rgbd_iterations) < 1:

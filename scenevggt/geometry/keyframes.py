@@ -7,11 +7,19 @@ import numpy as np
 from data_schemas.records import Frame
 
 
-def orb_feature_count(rgb: np.ndarray, max_features: int = 5000) -> int:
-    """Number of ORB keypoints OpenCV finds in the image: a cheap sharpness / texture score."""
+def orb_feature_count(rgb: np.ndarray, max_features: int = 5000, width: int = 0) -> int:
+    """Number of ORB keypoints OpenCV finds in the image: a cheap sharpness / texture score.
+
+    `width` > 0 counts on the image reduced to that width (area averaging): blur that kills features at
+    full size kills them at half size too, and at 640x480 the full-size count is a quarter of the cost
+    of a replayed frame's bookkeeping.
+    """
     import cv2
 
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    if 0 < width < grey.shape[1]:
+        height = max(1, int(round(grey.shape[0] * width / grey.shape[1])))
+        grey = cv2.resize(grey, (width, height), interpolation=cv2.INTER_AREA)
     return len(cv2.ORB.create(nfeatures=max_features).detect(grey, None))
 
 
@@ -37,7 +45,7 @@ def select_keyframes(counts: list[int] | np.ndarray, k: int, strategy: str = "or
     raise ValueError(f"unknown keyframe strategy {strategy!r}")
 
 
-def block_keyframes(frames: list[Frame], k: int, strategy: str, max_features: int = 5000) -> list[int]:
+def block_keyframes(frames: list[Frame], k: int, strategy: str, max_features: int = 5000, width: int = 0) -> list[int]:
     if strategy == "previous_block":
         return list(range(len(frames)))
-    return select_keyframes([orb_feature_count(f.rgb, max_features) for f in frames], k, strategy)
+    return select_keyframes([orb_feature_count(f.rgb, max_features, width) for f in frames], k, strategy)

@@ -42,6 +42,7 @@ class RGBDBackend:
         self._poses: dict[int, np.ndarray] = {}  # frame index -> tracked pose (frames of the last list)
         self.colour_only_frames: list[int] = []  # frames of the last list tracked without depth (first seen there)
         self.status: dict[int, str] = {}  # frame index -> tracker status (frames of the last list)
+        self._depths: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # frame index -> (depth, confidence), last list
 
     @property
     def failures(self) -> int:
@@ -52,13 +53,18 @@ class RGBDBackend:
         t0 = time.perf_counter()
         depths, confs = [], []
         for f in frames:
-            d = depth_on_colour_grid(f)
-            if d is None:
-                d = np.full((f.intrinsics.height, f.intrinsics.width), np.nan, np.float32)
-                confs.append(np.ones(d.shape, np.float32))  # the floor: unusable
+            if f.index in self._depths:  # a keyframe the previous list had: same frame, same depth
+                d, c = self._depths[f.index]
             else:
-                confs.append(depth_confidence(d, device_confidence_on_colour_grid(f)))
+                d = depth_on_colour_grid(f)
+                if d is None:
+                    d = np.full((f.intrinsics.height, f.intrinsics.width), np.nan, np.float32)
+                    c = np.ones(d.shape, np.float32)  # the floor: unusable
+                else:
+                    c = depth_confidence(d, device_confidence_on_colour_grid(f))
             depths.append(d)
+            confs.append(c)
+        self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
         depth = np.stack(depths).astype(np.float32)
         conf = np.stack(confs)
         t1 = time.perf_counter()

@@ -79,12 +79,12 @@ def depth_confidence(depth: np.ndarray, device_confidence: np.ndarray | None = N
     """
     import cv2
 
-    z = np.nan_to_num(depth, nan=0.0).astype(np.float32)
-    valid = z > 0
-    grad = np.maximum(np.abs(cv2.Sobel(z, cv2.CV_32F, 1, 0, ksize=3)), np.abs(cv2.Sobel(z, cv2.CV_32F, 0, 1, ksize=3)))
-    edge = grad > 0.4 * np.maximum(z, 1e-3)  # > ~5% depth jump per pixel
+    z = np.nan_to_num(depth, nan=0.0).astype(np.float32, copy=False)
+    grad = np.abs(cv2.Sobel(z, cv2.CV_32F, 1, 0, ksize=3))
+    np.maximum(grad, np.abs(cv2.Sobel(z, cv2.CV_32F, 0, 1, ksize=3)), out=grad)
+    usable = (z > 0) & ~(grad > np.float32(0.4) * np.maximum(z, np.float32(1e-3)))  # edge: > ~5% jump per pixel
     excess = 1.0 / (0.1 + z * z)
     if device_confidence is not None and device_confidence.shape == z.shape:
         excess = excess * (np.asarray(device_confidence, np.float32) / max(float(device_confidence.max()), 1.0))
-    conf = np.where(valid & ~edge, 1.0 + excess, 1.0)
+    conf = np.where(usable, 1.0 + excess, 1.0)
     return conf.astype(np.float32)

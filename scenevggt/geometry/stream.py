@@ -108,7 +108,7 @@ class GeometryStream:
         t3 = time.perf_counter()
         timings["align_smooth_s"] = t3 - t2
 
-        chosen = block_keyframes(list(block), cfg.keyframes, cfg.keyframe_strategy, cfg.orb_features)
+        chosen = block_keyframes(list(block), cfg.keyframes, cfg.keyframe_strategy, cfg.orb_features, cfg.orb_width)
         anchor = T_smooth if cfg.anchor_pose == "smoothed" and not pred.continuous else T_raw
         self.memory = [Keyframe(frame=block[i], E_anchor=np.linalg.inv(anchor[k + i]), T_world_camera_raw=T_raw[k + i],
                                 T_world_camera_smoothed=T_smooth[k + i], depth=depth[k + i], mask=masks[k + i])
