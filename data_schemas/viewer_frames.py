@@ -70,25 +70,29 @@ def _subsample(n: int, limit: int) -> np.ndarray:
 
 
 class TrajectoryEncoder:
-    """The path so far of one pose channel, as PosesInFrame of the body frame (arrows point forward)."""
+    """The path so far of one pose channel, as PosesInFrame of the body frame (arrows point forward).
+
+    Each pose is converted once, when added (position and quaternion as floats): every block republishes
+    the path, so converting there would cost a session of N frames N^2 / block conversions.
+    """
 
     def __init__(self, frame_id: str, max_poses: int = MAX_TRAJECTORY_POSES) -> None:
         self.frame_id = frame_id
         self.max_poses = max_poses
-        self.poses: list[np.ndarray] = []
+        self.poses: list[tuple[float, ...]] = []  # x, y, z, qx, qy, qz, qw of the body frame
 
     def add(self, T_frame_camera: np.ndarray) -> None:
-        self.poses.append(np.asarray(T_frame_camera, dtype=np.float64) @ T_OPTICAL_BODY)
+        Tm = np.asarray(T_frame_camera, dtype=np.float64) @ T_OPTICAL_BODY
+        self.poses.append((*(float(v) for v in Tm[:3, 3]), *(float(v) for v in matrix_to_quat(Tm[:3, :3]))))
 
     def message(self, timestamp_ns: int) -> PosesInFrame:
         msg = PosesInFrame(frame_id=self.frame_id)
         msg.timestamp.FromNanoseconds(int(timestamp_ns))
         for k in _subsample(len(self.poses), self.max_poses):
-            Tm = self.poses[k]
+            x, y, z, qx, qy, qz, qw = self.poses[k]
             pose = msg.poses.add()
-            pose.position.x, pose.position.y, pose.position.z = (float(v) for v in Tm[:3, 3])
-            q = matrix_to_quat(Tm[:3, :3])
-            pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (float(v) for v in q)
+            pose.position.x, pose.position.y, pose.position.z = x, y, z
+            pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
         return msg
 
 
