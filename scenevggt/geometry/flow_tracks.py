@@ -1,8 +1,11 @@
 """Point tracks through a list for the semantic stage: geometry predicts, pyramidal Lucas-Kanade refines.
 
 Each query pixel of list frame 0 is unprojected with its depth and reprojected into every frame with
-the list's poses; that prediction seeds LK from frame 0 directly (no chaining drift). Visibility needs
-LK success, a forward-backward error under a pixel, the image bounds and no occluder in front.
+the list's poses; that prediction seeds LK from frame 0 directly (no chaining drift). A pixel without depth
+(a colour-only keyframe, a sensor hole) is seeded as if at the list's median depth: in a fast turn most of
+the motion is the rotation, which needs no depth, and LK seeded where the point was in frame 0 latches onto
+whatever looks alike there now (the next of a row of identical chairs). Visibility needs LK success, a
+forward-backward error under a pixel, the image bounds and no occluder in front.
 """
 
 from __future__ import annotations
@@ -17,26 +20,41 @@ FB_MAX_PX = 1.0
 OCCLUSION_TOLERANCE = camera.DepthTolerance(base_m=0.05, per_m=0.1)  # observed < 0.9 z - 0.05: occluded
 
 
-def predict_tracks(query: np.ndarray, depth0: np.ndarray, K: list[np.ndarray],
-                   T_list_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Reprojected positions [S,N,2] and depths [S,N] of frame-0 pixels (NaN where frame 0 has no depth)."""
+def predict_tracks(query: np.ndarray, depth0: np.ndarray, K: list[np.ndarray], T_list_camera: np.ndarray,
+                   prior_depth: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Reprojected positions [S,N,2] and depths [S,N] of frame-0 pixels. Where frame 0 has no depth the
+    positions assume `prior_depth` (np.inf: the rotation alone) and the depths stay NaN (nothing measured to
+    test occlusion with); without a prior both are NaN there."""
     S, N = len(T_list_camera), len(query)
     h, w = depth0.shape
     u = np.clip(np.round(query[:, 0]).astype(int), 0, w - 1)
     v = np.clip(np.round(query[:, 1]).astype(int), 0, h - 1)
     z = depth0[v, u].astype(np.float64)
-    p0 = camera.unproject(query[:, 0], query[:, 1], z, CameraIntrinsics.from_K(K[0], w, h))  # [N,3] in camera 0
+    measured = np.isfinite(z)
+    z_seed = np.where(measured, z, np.nan if prior_depth is None else float(prior_depth))
+    at_infinity = np.isinf(z_seed)  # such a point turns with the camera's rotation only
+    p0 = camera.unproject(query[:, 0], query[:, 1], np.where(at_infinity, 1.0, z_seed),
+                          CameraIntrinsics.from_K(K[0], w, h))  # [N,3] in camera 0
     pred = np.full((S, N, 2), np.nan)
     pred_z = np.full((S, N), np.nan)
     for s in range(S):
         T_s0 = np.linalg.inv(T_list_camera[s]) @ T_list_camera[0]
+        moved = camera.transform_points(T_s0, p0)
+        if at_infinity.any():
+            moved[at_infinity] = p0[at_infinity] @ T_s0[:3, :3].T
         # no near plane: the prediction is the plain perspective division, whatever side of the camera
         with np.errstate(invalid="ignore", divide="ignore"):
-            p = camera.project(camera.transform_points(T_s0, p0), CameraIntrinsics.from_K(K[s], w, h),
-                               min_depth=-np.inf)
+            p = camera.project(moved, CameraIntrinsics.from_K(K[s], w, h), min_depth=-np.inf)
         pred[s] = np.stack([p.u, p.v], axis=1)
-        pred_z[s] = p.z
+        pred_z[s] = np.where(measured, p.z, np.nan)
     return pred, pred_z
+
+
+def median_depth(depths: np.ndarray, stride: int = 8) -> float:
+    """The list's median measured depth (every `stride`-th pixel), np.inf when nothing was measured."""
+    d = np.asarray(depths)[:, ::stride, ::stride]
+    d = d[np.isfinite(d) & (d > 0)]
+    return float(np.median(d)) if len(d) else float(np.inf)
 
 
 def track_points(query_points: np.ndarray, greys: list[np.ndarray], depths: np.ndarray, K: list[np.ndarray],
@@ -56,7 +74,7 @@ def track_points(query_points: np.ndarray, greys: list[np.ndarray], depths: np.n
     inside0 = (q[:, 0] >= 0) & (q[:, 0] <= w - 1) & (q[:, 1] >= 0) & (q[:, 1] <= h - 1)
     visibility[0] = inside0
     confidence[0] = inside0
-    pred, pred_z = predict_tracks(q, depths[0], K, T_list_camera)
+    pred, pred_z = predict_tracks(q, depths[0], K, T_list_camera, median_depth(depths))
     criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
     src = np.ascontiguousarray(q, dtype=np.float32).reshape(-1, 1, 2)
     previous = q.copy()
