@@ -92,3 +92,36 @@ def test_errors_name_the_problem_and_leave_nothing(recording, tmp_path, monkeypa
     assert main(["segment", str(recording), "-o", str(tmp_path / "y.mcap"), "--segmenter", "yolo"]) == 2
     assert "optional extra" in capsys.readouterr().err
     assert not (tmp_path / "y.mcap").exists()
+
+
+def test_segmented_recording_carries_the_segmenter_scores(recording, tmp_path, monkeypatch):
+    """The masks of a segmented recording vote with the segmenter's confidence, not 1.0 (issue 12): the
+    scores are written beside the classes, read back into the frames and into the recorded masks."""
+    from scenevggt.semantics.recorded import RecordedSegmenter
+
+    monkeypatch.setattr(segment_command, "make_segmenter", lambda config: FakeYolo())
+    out = tmp_path / "scored.mcap"
+    assert main(["segment", str(recording), "-o", str(out), "--segmenter", "yolo"]) == 0
+    frame = next(iter(FrameSource(out)))
+    assert frame.instance_scores == pytest.approx({1: 0.9, 2: 0.8})
+    masks = RecordedSegmenter().segment(frame)
+    assert sorted((m.class_name, m.score) for m in masks) == [("chair", pytest.approx(0.9)),
+                                                              ("person", pytest.approx(0.8))]
+
+
+def test_resegmenting_a_scored_recording_keeps_each_instance_score(tmp_path):
+    """`--segmenter recorded` over noisy synthetic masks (which carry scores) renumbers the instances but
+    each keeps its score."""
+    noisy = tmp_path / "noisy.mcap"
+    generate_synthetic_mcap(noisy, SynthConfig(frames=3, width=160, height=120, masks="noisy"))
+    out = tmp_path / "again.mcap"
+    assert main(["segment", str(noisy), "-o", str(out), "--segmenter", "recorded"]) == 0
+    checked = 0
+    for a, b in zip(FrameSource(noisy), FrameSource(out)):
+        assert a.instance_scores and b.instance_scores
+        for new_id, score in b.instance_scores.items():
+            old = np.unique(a.instance_ids[b.instance_ids == new_id])
+            if len(old) == 1:  # an instance not partly covered by a smaller one
+                assert score == pytest.approx(a.instance_scores[int(old[0])])
+                checked += 1
+    assert checked >= 3

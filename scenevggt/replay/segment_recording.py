@@ -2,7 +2,8 @@
 
 Every input message is copied as it is, in log-time order; an instance channel already in the input is
 replaced. Each colour frame gets, at its own time, a mono16 instance image (frame-local ids 1..N, 0 =
-none; overlaps resolved smaller-on-top as in the semantic stage) and the instance-class table. Output is
+none; overlaps resolved smaller-on-top as in the semantic stage) and the instance-class table with each
+instance's segmenter score (so a replay weighs the recorded masks' class votes as live ones). Output is
 atomic: nothing appears at the target unless the whole file was written.
 """
 
@@ -46,12 +47,13 @@ class SegmentReport:
         return "\n".join(lines)
 
 
-def instance_image(masks, shape: tuple[int, int]) -> tuple[np.ndarray, dict[int, str]]:
-    """uint16 label image (ids 1..N in mask order) and {id: class}."""
+def instance_image(masks, shape: tuple[int, int]) -> tuple[np.ndarray, dict[int, str], dict[int, float]]:
+    """uint16 label image (ids 1..N in mask order), {id: class} and {id: score}."""
     labels = label_image(masks, shape)
     if len(masks) > 65535:
         raise PipelineError(f"{len(masks)} instances in one frame do not fit a mono16 instance image")
-    return labels.astype(np.uint16), {i + 1: m.class_name for i, m in enumerate(masks)}
+    return (labels.astype(np.uint16), {i + 1: m.class_name for i, m in enumerate(masks)},
+            {i + 1: float(m.score) for i, m in enumerate(masks)})
 
 
 def segment_recording(input_path: str | os.PathLike, output_path: str | os.PathLike, segmenter: Segmenter,
@@ -94,9 +96,9 @@ def segment_recording(input_path: str | os.PathLike, output_path: str | os.PathL
                 if frame is None or frame.timestamp_ns != msg.log_time_ns:
                     raise PipelineError(f"{source.path}: colour message at t={msg.log_time_ns} ns has no frame")
                 masks = segmenter.segment(frame)
-                ids, classes = instance_image(masks, frame.rgb.shape[:2])
+                ids, classes, scores = instance_image(masks, frame.rgb.shape[:2])
                 t = frame.timestamp_ns
-                writer.write(T.INSTANCE_CLASSES, instance_classes_message(t, classes), t)
+                writer.write(T.INSTANCE_CLASSES, instance_classes_message(t, classes, scores), t)
                 writer.write(T.INSTANCE_IMAGE, raw_image(t, T.CAMERA_FRAME, ids, INSTANCE_ENCODING), t)
                 report.frames += 1
                 report.instances += len(masks)
