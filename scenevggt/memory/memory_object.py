@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
 
@@ -48,9 +49,24 @@ class MemoryObject:
     def co_observed(self, other: "MemoryObject") -> bool:
         return not set(self.observed_frames).isdisjoint(other.observed_frames)
 
+    def __setattr__(self, name: str, value: object) -> None:
+        if name == "points":  # what is derived from the points is computed again (points are replaced, not edited)
+            self.__dict__.pop("_derived", None)
+        object.__setattr__(self, name, value)
+
+    def _derive(self, key: object, compute: Callable[[], Any]) -> Any:
+        """A value computed from the points once per point set: several steps of a block ask for each."""
+        derived = self.__dict__.setdefault("_derived", {})
+        if key not in derived:
+            derived[key] = compute()
+        return derived[key]
+
     @property
     def position(self) -> np.ndarray:
         """The paper's object location: the per-axis median over all of the object's points."""
+        return self._derive("position", self._median).copy()
+
+    def _median(self) -> np.ndarray:
         if len(self.points) == 0:
             return np.full(3, np.nan)
         return np.median(self.points, axis=0)
@@ -58,7 +74,11 @@ class MemoryObject:
     def box(self, quantile: float) -> tuple[np.ndarray, np.ndarray]:
         """Axis-aligned box over the [q, 1-q] quantiles of the inlier points: bled-in background points and
         strays from a pose error do not inflate it."""
+        lo, hi = self._derive(("box", float(quantile)), lambda: self._box(quantile))
+        return lo.copy(), hi.copy()
+
+    def _box(self, quantile: float) -> tuple[np.ndarray, np.ndarray]:
         if len(self.points) == 0:
-            p = self.position
+            p = self._median()
             return p, p
         return robust_box(self.points, quantile)

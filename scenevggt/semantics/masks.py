@@ -28,10 +28,13 @@ class InstanceMask:
     def bbox(self) -> tuple[int, int, int, int]:
         """(y0, y1, x0, x1), end-exclusive; (0, 0, 0, 0) for an empty mask. Work on this crop, not the image."""
         if self._bbox is None:
-            rows, cols = np.flatnonzero(self.mask.any(axis=1)), np.flatnonzero(self.mask.any(axis=0))
-            self._bbox = (0, 0, 0, 0) if len(rows) == 0 else (int(rows[0]), int(rows[-1]) + 1, int(cols[0]),
-                                                              int(cols[-1]) + 1)
+            self._bbox = _bbox_of(self.mask)
         return self._bbox
+
+
+def _bbox_of(mask: np.ndarray) -> tuple[int, int, int, int]:
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    return (0, 0, 0, 0) if len(rows) == 0 else (int(rows[0]), int(rows[-1]) + 1, int(cols[0]), int(cols[-1]) + 1)
 
 
 def erode_masks(masks: list[InstanceMask], iterations: int, min_pixels: int) -> list[InstanceMask]:
@@ -46,16 +49,20 @@ def erode_masks(masks: list[InstanceMask], iterations: int, min_pixels: int) -> 
     for m in masks:
         if m.area < floor:
             continue
-        mask = m.mask
+        eroded = InstanceMask(m.mask, m.class_name, m.score, _area=m.area, _bbox=m.bbox)
         if iterations > 0:
-            h, w = mask.shape
+            h, w = m.mask.shape
             y0, y1, x0, x1 = m.bbox
             y0, y1, x0, x1 = max(0, y0 - 1), min(h, y1 + 1), max(0, x0 - 1), min(w, x1 + 1)
-            crop = cv2.erode(mask[y0:y1, x0:x1].astype(np.uint8), kernel, iterations=iterations).astype(bool)
-            if int(np.count_nonzero(crop)) >= floor:
-                mask = np.zeros_like(mask)
+            crop = cv2.erode(m.mask[y0:y1, x0:x1].astype(np.uint8), kernel, iterations=iterations).astype(bool)
+            area = int(np.count_nonzero(crop))
+            if area >= floor:
+                mask = np.zeros_like(m.mask)
                 mask[y0:y1, x0:x1] = crop
-        out.append(InstanceMask(mask, m.class_name, m.score))
+                cy0, cy1, cx0, cx1 = _bbox_of(crop)  # the crop's own box, so the image is not scanned again
+                eroded = InstanceMask(mask, m.class_name, m.score, _area=area,
+                                      _bbox=(y0 + cy0, y0 + cy1, x0 + cx0, x0 + cx1))
+        out.append(eroded)
     return out
 
 

@@ -35,14 +35,17 @@ class RecordedSegmenter:
         classes = frame.instance_classes or {}
         scores = frame.instance_scores or {}
         out = []
-        present = np.flatnonzero(np.bincount(ids.ravel()))  # cheaper than np.unique on an image
-        for value in present:
-            if value == 0:
+        # only ids with a class can take part in class-consistent tracking, so only those are looked for (in
+        # id order); the compare is made in the image's own dtype, which costs a tenth of a histogram
+        top = np.iinfo(ids.dtype).max if ids.dtype.kind in "ui" else None
+        for value in sorted(classes):
+            name = classes[value]
+            if value <= 0 or (top is not None and value > top):
                 continue
-            name = classes.get(int(value))
-            if name is None:
-                continue  # an id without a class cannot take part in class-consistent tracking
             if self.classes is not None and name not in self.classes:
                 continue
-            out.append(InstanceMask(ids == value, name, float(scores.get(int(value), 1.0))))
+            mask = ids == ids.dtype.type(value)
+            area = int(np.count_nonzero(mask))
+            if area:
+                out.append(InstanceMask(mask, name, float(scores.get(int(value), 1.0)), _area=area))
         return out

@@ -64,32 +64,76 @@ def gravity_basis(up: np.ndarray) -> np.ndarray:
     return np.stack([e1, np.cross(up, e1), up])
 
 
-def occupancy_fraction(seat_points: np.ndarray, occupant_points: np.ndarray, up: np.ndarray, rule: SeatRule) -> float:
-    """Share of the occupant's points inside the seat's column (see module docstring)."""
-    if len(seat_points) == 0 or len(occupant_points) == 0:
-        return 0.0
-    basis = gravity_basis(up)
-    s = np.asarray(seat_points, np.float64) @ basis.T
-    o = np.asarray(occupant_points, np.float64) @ basis.T
-    q = rule.quantile
-    lo, hi = np.quantile(s, [q, 1 - q], axis=0) if q > 0 else (s.min(axis=0), s.max(axis=0))
-    h_floor = lo[2] + rule.min_height_fraction * (hi[2] - lo[2])
+class _Cloud:
+    """One object's points and what the pair tests ask of them, each computed once per query: a seat or an
+    occupant meets every other object of the query."""
+
+    def __init__(self, points: np.ndarray, basis: np.ndarray) -> None:
+        self.points = np.asarray(points)
+        self.basis = basis
+        self.lo = self.points.min(axis=0) if len(self.points) else None
+        self.hi = self.points.max(axis=0) if len(self.points) else None
+        self._gravity: np.ndarray | None = None
+        self._column: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._tree = None
+
+    def gravity(self) -> np.ndarray:
+        """The points in the gravity basis (gravity_basis rows)."""
+        if self._gravity is None:
+            self._gravity = np.asarray(self.points, np.float64) @ self.basis.T
+        return self._gravity
+
+    def column(self, rule: SeatRule) -> tuple[np.ndarray, np.ndarray, float]:
+        """As a seat: its [q, 1-q] box in the gravity basis and the height its legs end at."""
+        if self._column is None:
+            g, q = self.gravity(), rule.quantile
+            lo, hi = np.quantile(g, [q, 1 - q], axis=0) if q > 0 else (g.min(axis=0), g.max(axis=0))
+            self._column = (lo, hi, float(lo[2] + rule.min_height_fraction * (hi[2] - lo[2])))
+        return self._column
+
+    def distances_from(self, points: np.ndarray) -> np.ndarray:
+        """Each point's distance to the nearest of this cloud's points (a k-d tree built once)."""
+        if self._tree is None:
+            from scipy.spatial import cKDTree
+
+            self._tree = cKDTree(np.asarray(self.points, np.float64))
+        return self._tree.query(np.asarray(points, np.float64), k=1)[0]
+
+
+def _column_share(seat: _Cloud, occupant: _Cloud, rule: SeatRule) -> float:
+    lo, hi, h_floor = seat.column(rule)
+    o = occupant.gravity()
     inside = ((o[:, 0] >= lo[0] - rule.margin_m) & (o[:, 0] <= hi[0] + rule.margin_m)
               & (o[:, 1] >= lo[1] - rule.margin_m) & (o[:, 1] <= hi[1] + rule.margin_m)
               & (o[:, 2] >= h_floor) & (o[:, 2] <= hi[2] + rule.headroom_m))
     return float(inside.mean())
 
 
+def _contact_share(seat: _Cloud, occupant: _Cloud, radius_m: float) -> float:
+    return float((occupant.distances_from(_thin(seat.points, 1024)) <= radius_m).mean())
+
+
+def _occupies(seat: _Cloud, occupant: _Cloud, rule: SeatRule) -> bool:
+    if len(seat.points) == 0 or len(occupant.points) == 0:
+        return False
+    return (_column_share(seat, occupant, rule) >= rule.occupant_fraction
+            or _contact_share(seat, occupant, rule.contact_m) >= rule.contact_fraction)
+
+
+def occupancy_fraction(seat_points: np.ndarray, occupant_points: np.ndarray, up: np.ndarray, rule: SeatRule) -> float:
+    """Share of the occupant's points inside the seat's column (see module docstring)."""
+    if len(seat_points) == 0 or len(occupant_points) == 0:
+        return 0.0
+    basis = gravity_basis(up)
+    return _column_share(_Cloud(seat_points, basis), _Cloud(occupant_points, basis), rule)
+
+
 def contact_fraction(seat_points: np.ndarray, occupant_points: np.ndarray, radius_m: float) -> float:
     """Share of the seat's points within `radius_m` of the occupant's nearest point."""
     if len(seat_points) == 0 or len(occupant_points) == 0:
         return 0.0
-    import open3d as o3d  # heavy import, only when a seat has a candidate occupant
-
-    seat_points = _thin(seat_points, 1024)
-    seat = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(seat_points, np.float64)))
-    occ = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(occupant_points, np.float64)))
-    return float((np.asarray(seat.compute_point_cloud_distance(occ)) <= radius_m).mean())
+    basis = np.eye(3)
+    return _contact_share(_Cloud(seat_points, basis), _Cloud(occupant_points, basis), radius_m)
 
 
 def _thin(points: np.ndarray, n: int) -> np.ndarray:
@@ -100,18 +144,15 @@ def _thin(points: np.ndarray, n: int) -> np.ndarray:
 
 def occupies(seat_points: np.ndarray, occupant_points: np.ndarray, up: np.ndarray, rule: SeatRule) -> bool:
     """The documented rule: column test or contact test (module docstring)."""
-    if occupancy_fraction(seat_points, occupant_points, up, rule) >= rule.occupant_fraction:
-        return True
-    return contact_fraction(seat_points, occupant_points, rule.contact_m) >= rule.contact_fraction
+    basis = gravity_basis(up)
+    return _occupies(_Cloud(seat_points, basis), _Cloud(occupant_points, basis), rule)
 
 
-def _near(a: np.ndarray, b: np.ndarray, slack_m: float = 0.3) -> bool:
+def _near(a: _Cloud, b: _Cloud, slack_m: float = 0.3) -> bool:
     """Cheap pre-test: the boxes come within `slack_m` (most seat/occupant pairs are far apart)."""
-    if len(a) == 0 or len(b) == 0:
+    if a.lo is None or b.lo is None:
         return False
-    a_lo, a_hi = a.min(axis=0), a.max(axis=0)
-    b_lo, b_hi = b.min(axis=0), b.max(axis=0)
-    return bool(np.all(a_lo - slack_m <= b_hi) and np.all(b_lo - slack_m <= a_hi))
+    return bool(np.all(a.lo - slack_m <= b.hi) and np.all(b.lo - slack_m <= a.hi))
 
 
 def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray, now_ns: int,
@@ -122,12 +163,14 @@ def seat_answers(objects: list[MemoryObject], T_user: np.ndarray, up: np.ndarray
     `occupant_min_confidence`) and, as id 0, the point sets of occupant-class detections that got no id
     in the latest frame (a bag seen but not yet tracked still takes the seat)."""
     seats = [o for o in objects if o.class_name in rule.seat_classes and o.state != REMOVED]
-    occupants = [(o.object_id, o.points) for o in objects if o.class_name in rule.occupant_classes
+    basis = gravity_basis(up)
+    occupants = [(o.object_id, _Cloud(o.points, basis)) for o in objects if o.class_name in rule.occupant_classes
                  and o.state != REMOVED and o.confidence > rule.occupant_min_confidence]
-    occupants += [(0, p) for p in untracked_occupants if len(p)]
+    occupants += [(0, _Cloud(p, basis)) for p in untracked_occupants if len(p)]
     answers = []
     for seat in seats:
-        occ = [oid for oid, pts in occupants if _near(seat.points, pts) and occupies(seat.points, pts, up, rule)]
+        cloud = _Cloud(seat.points, basis)
+        occ = [oid for oid, pts in occupants if _near(cloud, pts) and _occupies(cloud, pts, rule)]
         recent = (now_ns - seat.last_seen_ns) <= rule.max_age_s * 1e9
         top_seen = not rule.require_seen_top or (seat.seat_top_seen_ns is not None
                                                  and (now_ns - seat.seat_top_seen_ns) <= rule.max_age_s * 1e9)
