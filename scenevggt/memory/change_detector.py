@@ -82,37 +82,36 @@ class DecayRules:
         return int(np.ceil(max(0.0, r)))
 
 
-def _class_mask(view: FrameView, class_name: str, radius_px: int, cache: dict,
-                families: Families = ()) -> np.ndarray | None:
-    """Pixels within `radius_px` of a mask of this class's family in this view (cached per view, family and
-    radius)."""
+def _class_pixels(view: FrameView, class_name: str, cache: dict, families: Families = ()) -> np.ndarray | None:
+    """Summed-area table (cv2.integral, (H+1)x(W+1)) of the pixels a mask of this class's family covers in this
+    view, cached per view and family: any window's count is four lookups, so each object's own radius costs
+    no dilation of the image."""
     if view.labels is None or view.label_classes is None:
         return None  # a view without masks covers nothing
     fam = family(class_name, families)
-    key = (view.timestamp_ns, id(view.labels), fam, radius_px)
+    key = (view.timestamp_ns, id(view.labels), fam)
     if key not in cache:
         same = np.array([False] + [family(c, families) == fam for c in view.label_classes])  # 0 = background
-        if not same.any():
-            cache[key] = None
-        else:
-            img = same[view.labels]
-            if radius_px > 0:
-                k = np.ones((2 * radius_px + 1, 2 * radius_px + 1), np.uint8)
-                img = cv2.dilate(img.astype(np.uint8), k).astype(bool)
-            cache[key] = img
+        cache[key] = cv2.integral(same[view.labels].astype(np.uint8)) if same.any() else None
     return cache[key]
 
 
 def _detected_by_mask(obj: MemoryObject, view: FrameView, u: np.ndarray, v: np.ndarray, overlap: float,
                       radius_px: int = 0, cache: dict | None = None, families: Families = ()) -> bool:
     """A same-class mask (even an untracked one) covers enough of the object's visible projection, up to
-    `radius_px` (the projection's uncertainty under pose error)."""
+    `radius_px` (the projection's uncertainty under pose error): a point counts when a mask pixel lies in the
+    (2 radius + 1)^2 window around it (the mask dilated by that square)."""
     if len(u) == 0:
         return False
-    img = _class_mask(view, obj.class_name, radius_px, {} if cache is None else cache, families)
-    if img is None:
+    table = _class_pixels(view, obj.class_name, {} if cache is None else cache, families)
+    if table is None:
         return False
-    return float(img[v, u].mean()) >= overlap
+    h, w = table.shape[0] - 1, table.shape[1] - 1
+    r = max(0, int(radius_px))
+    y0, y1 = np.clip(v - r, 0, h), np.clip(v + r + 1, 0, h)
+    x0, x1 = np.clip(u - r, 0, w), np.clip(u + r + 1, 0, w)
+    covered = (table[y1, x1] - table[y0, x1] - table[y1, x0] + table[y0, x0]) > 0
+    return float(covered.mean()) >= overlap
 
 
 @dataclass

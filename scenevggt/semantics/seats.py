@@ -58,10 +58,15 @@ def gravity_basis(up: np.ndarray) -> np.ndarray:
     """Rows (e1, e2, up): two horizontal axes and up, orthonormal."""
     up = np.asarray(up, dtype=np.float64)
     up = up / np.linalg.norm(up)
-    helper = np.array([1.0, 0.0, 0.0]) if abs(up[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = np.cross(up, helper)
+    helper = (1.0, 0.0, 0.0) if abs(up[0]) < 0.9 else (0.0, 1.0, 0.0)
+    e1 = _cross(up, helper)
     e1 /= np.linalg.norm(e1)
-    return np.stack([e1, np.cross(up, e1), up])
+    return np.stack([e1, _cross(up, e1), up])
+
+
+def _cross(a: Sequence[float], b: Sequence[float]) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross's own arithmetic, without its overhead: the seat-top search asks often)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 class _Cloud:
@@ -91,13 +96,15 @@ class _Cloud:
             self._column = (lo, hi, float(lo[2] + rule.min_height_fraction * (hi[2] - lo[2])))
         return self._column
 
-    def distances_from(self, points: np.ndarray) -> np.ndarray:
-        """Each point's distance to the nearest of this cloud's points (a k-d tree built once)."""
+    def within(self, points: np.ndarray, radius_m: float) -> np.ndarray:
+        """Which points lie within `radius_m` of this cloud's nearest point (a k-d tree built once; the search
+        stops at the radius)."""
         if self._tree is None:
             from scipy.spatial import cKDTree
 
             self._tree = cKDTree(np.asarray(self.points, np.float64))
-        return self._tree.query(np.asarray(points, np.float64), k=1)[0]
+        d = self._tree.query(np.asarray(points, np.float64), k=1, distance_upper_bound=np.nextafter(radius_m, np.inf))[0]
+        return d <= radius_m
 
 
 def _column_share(seat: _Cloud, occupant: _Cloud, rule: SeatRule) -> float:
@@ -110,7 +117,7 @@ def _column_share(seat: _Cloud, occupant: _Cloud, rule: SeatRule) -> float:
 
 
 def _contact_share(seat: _Cloud, occupant: _Cloud, radius_m: float) -> float:
-    return float((occupant.distances_from(_thin(seat.points, 1024)) <= radius_m).mean())
+    return float(occupant.within(_thin(seat.points, 1024), radius_m).mean())
 
 
 def _occupies(seat: _Cloud, occupant: _Cloud, rule: SeatRule) -> bool:
