@@ -471,11 +471,15 @@ class SemanticStage:
                          ids: dict[int, int]) -> list[np.ndarray | None]:
         out = []
         for s in range(block.num_keyframes, len(block.frames)):
-            lut = np.zeros(len(masks[s]) + 1, dtype=np.uint16)
+            labels = tracking.labels[s]
+            image = np.zeros(labels.shape, dtype=np.uint16)
             for m_idx, t_idx in enumerate(tracking.assignment[s]):
-                if t_idx >= 0:
-                    lut[m_idx + 1] = min(ids.get(int(t_idx), 0), 65535)
-            out.append(lut[tracking.labels[s]])
+                oid = min(ids.get(int(t_idx), 0), 65535) if t_idx >= 0 else 0
+                if oid:  # painted on the mask's box only: the label image already settled overlaps
+                    y0, y1, x0, x1 = masks[s][m_idx].bbox
+                    crop = image[y0:y1, x0:x1]
+                    crop[labels[y0:y1, x0:x1] == m_idx + 1] = oid
+            out.append(image)
         return out
 
     def _remember_frames(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking, ids: dict[int, int]) -> None:
