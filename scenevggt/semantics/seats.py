@@ -16,7 +16,7 @@ chair was never seen, so no occupant says it is taken; such a seat is "unknown" 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -64,7 +64,7 @@ def gravity_basis(up: np.ndarray) -> np.ndarray:
     return np.stack([e1, _cross(up, e1), up])
 
 
-def _cross(a: Sequence[float], b: Sequence[float]) -> np.ndarray:
+def _cross(a: np.ndarray | Sequence[float], b: np.ndarray | Sequence[float]) -> np.ndarray:
     """a x b of two 3-vectors (np.cross's own arithmetic, without its overhead: the seat-top search asks often)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
@@ -80,7 +80,7 @@ class _Cloud:
         self.hi = self.points.max(axis=0) if len(self.points) else None
         self._gravity: np.ndarray | None = None
         self._column: tuple[np.ndarray, np.ndarray, float] | None = None
-        self._tree = None
+        self._tree: Any = None  # scipy's cKDTree, built on the first nearest-point question
 
     def gravity(self) -> np.ndarray:
         """The points in the gravity basis (gravity_basis rows)."""

@@ -469,7 +469,7 @@ class SemanticStage:
 
     def _instance_images(self, block: BlockGeometry, masks: _ListMasks, tracking: ListTracking,
                          ids: dict[int, int]) -> list[np.ndarray | None]:
-        out = []
+        out: list[np.ndarray | None] = []
         for s in range(block.num_keyframes, len(block.frames)):
             labels = tracking.labels[s]
             image = np.zeros(labels.shape, dtype=np.uint16)
