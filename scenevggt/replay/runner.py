@@ -42,7 +42,6 @@ from .config_args import built_in_factory
 from .determinism import apply_determinism
 from .input_copy import InputCopier
 from .options import ReplayOptions
-from .prefetch import prefetched
 from .provenance import code_version, file_sha256, git_commit, pipeline_name, weights_digest
 
 METADATA_FORMAT = "1"
@@ -234,7 +233,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     def paced():
         """The source's frames, each when due, its input copied and its ground truth kept; a stop request
         ends the run between frames (before `finish`)."""
-        for frame in prefetched(source):  # the next frames decode on another core meanwhile (same frames)
+        for frame in source:
             if stop.requested:
                 raise KeyboardInterrupt
             late = pacer.wait(frame.timestamp_ns)
