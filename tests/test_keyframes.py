@@ -9,7 +9,7 @@ import pytest
 
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.errors import ConfigError
-from scenevggt.geometry.keyframes import orb_feature_count, select_keyframes
+from scenevggt.geometry.keyframes import block_keyframes, orb_feature_count, select_keyframes
 
 
 @pytest.fixture(scope="module")
@@ -47,3 +47,21 @@ def test_selection_rules():
     assert select_keyframes([], 1) == []
     with pytest.raises(ConfigError, match="orb_width"):
         GeometryConfig(orb_width=-1)
+
+
+def test_a_frame_without_depth_is_not_chosen_while_the_block_has_depth(sharp_and_blurred):
+    from data_schemas.records import CameraIntrinsics, Frame
+
+    sharp, blurred = sharp_and_blurred
+    K = CameraIntrinsics(640, 480, 525.0, 525.0, 319.5, 239.5)
+    depth = np.full((480, 640), 1.5, np.float32)
+
+    def frame(i, rgb, with_depth):
+        return Frame(index=i, timestamp_ns=i, rgb=rgb, intrinsics=K, depth=depth if with_depth else None)
+
+    block = [frame(0, blurred[0], True), frame(1, sharp, False), frame(2, blurred[1], True)]
+    counts = [orb_feature_count(f.rgb) for f in block]
+    assert max(counts) == counts[1]  # the sharpest frame is the one the sensor gave no depth
+    chosen = block_keyframes(block, 1, "orb")
+    assert chosen == [int(np.argmax([counts[0], -1, counts[2]]))]
+    assert block_keyframes([frame(i, f.rgb, False) for i, f in enumerate(block)], 1, "orb") == [1]  # RGB only

@@ -46,6 +46,14 @@ def select_keyframes(counts: list[int] | np.ndarray, k: int, strategy: str = "or
 
 
 def block_keyframes(frames: list[Frame], k: int, strategy: str, max_features: int = 5000, width: int = 0) -> list[int]:
+    """The block's keyframes by ORB count, among the frames with sensor depth when the block has any.
+
+    A keyframe anchors the next list: a colour frame whose depth the sensor dropped gives that list no
+    depth to scale on and its instance masks no 3-D points to carry, however sharp it is.
+    """
     if strategy == "previous_block":
         return list(range(len(frames)))
-    return select_keyframes([orb_feature_count(f.rgb, max_features, width) for f in frames], k, strategy)
+    counts = [orb_feature_count(f.rgb, max_features, width) for f in frames]
+    if any(f.depth is not None for f in frames):
+        counts = [c if f.depth is not None else -1 for c, f in zip(counts, frames)]
+    return select_keyframes(counts, k, strategy)
