@@ -143,6 +143,34 @@ def project(points: np.ndarray, intrinsics: CameraIntrinsics, T_world_camera: np
     return Projection(u, v, z, ui, vi, inside, visible)
 
 
+def reproject_depth(depth: np.ndarray, intrinsics: CameraIntrinsics, T_target_source: np.ndarray) -> np.ndarray:
+    """A depth map [H,W] (metres, NaN/0 invalid) seen by the same camera at another pose (`T_target_source`
+    maps the source camera's points into the target camera), z-buffered: the nearest surface wins; NaN where
+    nothing lands.
+
+    The same arithmetic, in the same order, as `unproject` then `project` (identical output), written out on
+    flat arrays: depth re-timing runs it for nearly every frame of a real recording, at a third of the cost.
+    """
+    h, w = depth.shape
+    K = intrinsics
+    with np.errstate(invalid="ignore"):
+        v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
+    z = depth[v, u].astype(np.float64)
+    x = (u - K.cx) / K.fx * z
+    y = (v - K.cy) / K.fy * z
+    R, t = T_target_source[:3, :3], T_target_source[:3, 3]
+    cam = [R[a, 0] * x + R[a, 1] * y + R[a, 2] * z + t[a] for a in range(3)]
+    front = cam[2] > 1e-6
+    zs = np.where(front, cam[2], 1e-6)
+    ui = np.round(K.fx * cam[0] / zs + K.cx).astype(np.int64)
+    vi = np.round(K.fy * cam[1] / zs + K.cy).astype(np.int64)
+    inside = front & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    out = np.full(h * w, np.inf, np.float32)
+    np.minimum.at(out, vi[inside] * w + ui[inside], cam[2][inside].astype(np.float32))  # nearest wins
+    out[np.isinf(out)] = np.nan
+    return out.reshape(h, w)
+
+
 def depth_test_passes(z: np.ndarray, z_obs: np.ndarray, depth_test: DepthTest, tolerance: DepthTolerance,
                       invalid_depth: InvalidDepth = InvalidDepth.HIDDEN) -> np.ndarray:
     """Per point: does depth `z` agree with the observed `z_obs` under the test (see `DepthTest`)?"""

@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from data_schemas.camera import (DepthTest, DepthTolerance, InvalidDepth, depth_pixels, depth_test_passes,
-                                 pixel_rays, project, transform_points, unproject, valid_depth)
+                                 pixel_rays, project, reproject_depth, transform_points, unproject, valid_depth)
 from data_schemas.records import CameraIntrinsics
 
 K = CameraIntrinsics(80, 60, 100.0, 110.0, 40.0, 30.0)
@@ -182,3 +182,24 @@ def test_pinhole_formula_is_written_only_in_the_camera_module():
                                   "d = (u - K[0, 2]) / K[0, 0]"])
 def test_the_formula_guard_sees_each_way_of_writing_it(line):
     assert PINHOLE_FORMULA.search(line)
+
+
+def test_reproject_depth_equals_unproject_then_project_with_the_nearest_surface_winning():
+    rng = np.random.default_rng(5)
+    Kr = CameraIntrinsics(160, 120, 131.2, 130.8, 79.6, 60.3)
+    for trial in range(6):
+        depth = (0.3 + 5 * rng.random((120, 160))).astype(np.float32)
+        depth[rng.random(depth.shape) < 0.3] = np.nan
+        depth[rng.random(depth.shape) < 0.05] = 0.0
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_rotvec(rng.normal(0, 0.05, 3)).as_matrix()
+        T[:3, 3] = rng.normal(0, 0.05, 3)
+        u, v, z = depth_pixels(depth)
+        seen = project(unproject(u, v, z, Kr), Kr, np.linalg.inv(T))
+        expected = np.full(depth.size, np.inf, np.float32)
+        for i in np.flatnonzero(seen.inside):  # one point at a time: the nearest of those landing on a pixel
+            k = seen.vi[i] * 160 + seen.ui[i]
+            expected[k] = min(expected[k], np.float32(seen.z[i]))
+        expected[np.isinf(expected)] = np.nan
+        got = reproject_depth(depth, Kr, T)
+        np.testing.assert_array_equal(got, expected.reshape(depth.shape), err_msg=f"trial {trial}")
