@@ -56,12 +56,12 @@ class RGBDBackend:
             if f.index in self._depths:  # a keyframe the previous list had: same frame, same depth
                 d, c = self._depths[f.index]
             else:
-                d = depth_on_colour_grid(f)
-                if d is None:
+                sensor = depth_on_colour_grid(f)
+                if sensor is None:
                     d = np.full((f.intrinsics.height, f.intrinsics.width), np.nan, np.float32)
                     c = np.ones(d.shape, np.float32)  # the floor: unusable
                 else:
-                    c = depth_confidence(d, device_confidence_on_colour_grid(f))
+                    d, c = sensor, depth_confidence(sensor, device_confidence_on_colour_grid(f))
             depths.append(d)
             confs.append(c)
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
