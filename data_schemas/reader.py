@@ -200,18 +200,12 @@ class McapFile:
         """
         ranges: dict[int, list[int]] = {}
         try:
-            with open(self.path, "rb") as f:
-                for chunk in self._chunk_indexes():
-                    for cid, offset in chunk.message_index_offsets.items():
-                        f.seek(offset)
-                        record = next(StreamReader(f, skip_magic=True).records)
-                        if not isinstance(record, MessageIndex):
-                            raise McapError("message index offset points elsewhere")
-                        if not record.records:
-                            continue
-                        times = [t for t, _ in record.records]
-                        r = ranges.setdefault(cid, [min(times), max(times)])
-                        r[0], r[1] = min(r[0], min(times)), max(r[1], max(times))
+            for _, record in self._message_indexes():
+                if not record.records:
+                    continue
+                times = [t for t, _ in record.records]
+                r = ranges.setdefault(record.channel_id, [min(times), max(times)])
+                r[0], r[1] = min(r[0], min(times)), max(r[1], max(times))
             if any(c.message_index_offsets for c in self._chunk_indexes()):
                 return {k: (v[0], v[1]) for k, v in ranges.items()}
         except (*_DAMAGE, StopIteration):
@@ -222,6 +216,20 @@ class McapFile:
             r[0] = min(r[0], message.log_time)
             r[1] = max(r[1], message.log_time)
         return {k: (v[0], v[1]) for k, v in ranges.items()}
+
+    def _message_indexes(self, channel_ids: set[int] | None = None) -> Iterator[tuple[int, MessageIndex]]:
+        """(chunk number, message index record) of every chunk, for these channels (all when None), read at
+        the offsets the chunk indexes give; raises McapError when an offset points at anything else."""
+        with open(self.path, "rb") as f:
+            for n, chunk in enumerate(self._chunk_indexes()):
+                for cid, offset in chunk.message_index_offsets.items():
+                    if channel_ids is not None and cid not in channel_ids:
+                        continue
+                    f.seek(offset)
+                    record = next(StreamReader(f, skip_magic=True).records)
+                    if not isinstance(record, MessageIndex) or record.channel_id != cid:
+                        raise McapError("message index offset points elsewhere")
+                    yield n, record
 
     def log_times(self, topics: Iterable[str]) -> dict[str, list[int]] | None:
         """Log times per topic in log-time order (ties in file order), read from the message index records
@@ -235,16 +243,8 @@ class McapFile:
             return None
         found: dict[str, list[tuple[int, int, int]]] = {topic: [] for topic in set(topics)}
         try:
-            with open(self.path, "rb") as f:
-                for n, chunk in enumerate(chunks):
-                    for cid, offset in chunk.message_index_offsets.items():
-                        if cid not in wanted:
-                            continue
-                        f.seek(offset)
-                        record = next(StreamReader(f, skip_magic=True).records)
-                        if not isinstance(record, MessageIndex) or record.channel_id != cid:
-                            return None
-                        found[wanted[cid]].extend((int(t), n, int(o)) for t, o in record.records)
+            for n, record in self._message_indexes(set(wanted)):
+                found[wanted[record.channel_id]].extend((int(t), n, int(o)) for t, o in record.records)
         except (*_DAMAGE, StopIteration):
             return None
         return {topic: [t for t, _, _ in sorted(entries)] for topic, entries in found.items()}

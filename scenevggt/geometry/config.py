@@ -12,6 +12,8 @@ from typing import Literal, get_args
 from scenevggt.choices import check_choices
 from scenevggt.errors import ConfigError
 
+from .rgbd_odometry import ITERATIONS
+
 BackendName = Literal["rgbd", "vggt"]
 KeyframeStrategy = Literal["orb", "orb_uniform", "previous_block"]
 Alignment = Literal["reference", "robust"]
@@ -67,7 +69,7 @@ class GeometryConfig:
     # rgbd backend (CPU): keyframe-based Open3D RGB-D tracking (rgbd_tracker.py), at a working width.
     rgbd_width: int = 320  # odometry resolution (height keeps the aspect); 0 = the colour resolution
     rgbd_method: RgbdMethod = "hybrid"
-    rgbd_iterations: tuple[int, ...] = (30, 20, 10, 3)  # per pyramid level, coarse to fine (Open3D order);
+    rgbd_iterations: tuple[int, ...] = ITERATIONS  # per pyramid level, coarse to fine (Open3D order);
     # 4 levels (coarsest 40 px wide at 320) converge from a constant-velocity guess at turns up to ~170 deg/s;
     # 3 rather than 5 at the finest level (45 % of the cost): on TUM fr1/rpy the same drift per second
     # (2.76 vs 2.81 deg, 43.7 vs 44.3 mm) and ATE (0.029 vs 0.031 m), 18 % less time per registration

@@ -26,6 +26,9 @@ class OdometryImage:
     depth: np.ndarray | None = None  # the depth (metres, NaN invalid) it was made from
 
 
+#: Gauss-Newton iterations per pyramid level, coarse to fine (the measurement behind it: GeometryConfig).
+ITERATIONS = (30, 20, 10, 3)
+
 #: Depth units of a stored keyframe: 0.2 mm steps (TUM's 5000 per metre), up to 13 m in uint16.
 _STORED_DEPTH_SCALE = 5000.0
 
@@ -96,7 +99,7 @@ def valid_depth_fraction(image: OdometryImage, depth_max: float) -> float:
 
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
-             method: str = "hybrid", iterations: tuple[int, ...] = (30, 20, 10, 3), depth_max: float = 6.0,
+             method: str = "hybrid", iterations: tuple[int, ...] = ITERATIONS, depth_max: float = 6.0,
              min_fitness: float = 0.3, loss: Any = None) -> OdometryOutcome:
     """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess.
 
@@ -125,7 +128,7 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
 
 
 def register_colour_only(source: OdometryImage, rgb: np.ndarray, K: CameraIntrinsics, init_T_source_target: np.ndarray,
-                         iterations: tuple[int, ...] = (30, 20, 10, 3), depth_max: float = 6.0,
+                         iterations: tuple[int, ...] = ITERATIONS, depth_max: float = 6.0,
                          min_fitness: float = 0.3) -> OdometryOutcome:
     """Pose of a colour-only image in an RGB-D source, by photometric alignment alone.
 

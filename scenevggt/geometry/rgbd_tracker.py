@@ -23,13 +23,13 @@ from data_schemas.transforms import rotation_angle
 from .depth_timing import MIN_OFFSET_S, depth_at_colour_time
 from .keyframe_graph import GraphSettings, KeyframeGraph
 from .motion_model import Velocity
-from .rgbd_odometry import OdometryImage, register, register_colour_only, wrap
+from .rgbd_odometry import ITERATIONS, OdometryImage, register, register_colour_only, wrap
 
 
 @dataclass(frozen=True)
 class TrackerSettings:
     method: str = "hybrid"
-    iterations: tuple[int, ...] = (30, 20, 10, 3)
+    iterations: tuple[int, ...] = ITERATIONS
     depth_max: float = 6.0
     min_fitness: float = 0.3  # below: the registration failed
     # Below this fraction of the fitness of the keyframe's first registration (its near-full overlap; absolute
