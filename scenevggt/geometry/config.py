@@ -83,6 +83,11 @@ class GeometryConfig:
     rgbd_depth_max: float = 6.0  # metres used by odometry
     rgbd_edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     rgbd_depth_time: bool = True  # move depth to the colour instant (constant velocity) when their stamps differ
+    # A keyframe made while the camera turned faster than this (deg/s) is replaced by the first frame turning at
+    # less than half of it (0 = off): blur and rolling shutter make a keyframe taken in a fast turn a poor
+    # reference for the frames after it. Measured on TUM fr1/rpy (starts 0/4/9) and the realistic scene
+    # (seeds 0/1/2): see rgbd_tracker.TrackerSettings.sharp_speed_deg_s.
+    rgbd_sharp_speed_deg_s: float = 30.0
 
     # vggt backend
     vggt_resolution: int = 518  # model input width
@@ -115,6 +120,8 @@ class GeometryConfig:
             problems.append("rgbd_keyframe_interval must be >= 1")
         if self.rgbd_keyframe_angle_deg <= 0 or self.rgbd_keyframe_distance_m <= 0 or self.rgbd_edge_jump < 0:
             problems.append("rgbd_keyframe_angle_deg and rgbd_keyframe_distance_m must be > 0, rgbd_edge_jump >= 0")
+        if self.rgbd_sharp_speed_deg_s < 0:
+            problems.append(f"rgbd_sharp_speed_deg_s must be >= 0 (got {self.rgbd_sharp_speed_deg_s})")
         if problems:
             raise ConfigError("invalid GeometryConfig: " + "; ".join(problems))
 

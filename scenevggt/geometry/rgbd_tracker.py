@@ -40,6 +40,17 @@ class TrackerSettings:
     keyframe_interval: int = 30  # ... or after this many frames
     edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     compensate_depth_time: bool = True
+    # A keyframe made while the camera turned faster than this (deg/s; 0 = off) is replaced by the first frame
+    # that turns at less than half of it: a keyframe taken in a fast turn is blurred and sheared by the rolling
+    # shutter, and every frame tracked against it inherits that; a sharp one also closes the loop to the views
+    # before the turn at once.
+    sharp_speed_deg_s: float = 0.0
+    # A registration that lands farther than this from the motion model's guess failed, whatever its fitness:
+    # a hand-held camera cannot jump 15 cm or 10 deg against its constant-velocity path in one frame (on TUM
+    # fr1/rpy 99 % of registrations land within 6 cm / 3.2 deg), but a view whose content changed can
+    # converge 0.6 m off with half its pixels inliers.
+    max_jump_m: float = 0.15
+    max_jump_deg: float = 10.0
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
@@ -78,6 +89,7 @@ class KeyframeTracker:
         self.reference_fitness: float | None = None  # fitness of the first registration against the keyframe
         self.keyframe_capture: Capture | None = None
         self.keyframe_time = 0
+        self.keyframe_speed = 0.0  # deg/s the camera turned at when the keyframe was made
         self.previous: tuple[OdometryImage | None, np.ndarray, int] | None = None  # image, pose, t_ns
         self.last_depth: tuple[OdometryImage, np.ndarray] | None = None
         self.velocity = Velocity.zero()
@@ -111,7 +123,13 @@ class KeyframeTracker:
                guess: np.ndarray) -> tuple[np.ndarray | None, float]:
         image, T_source = source
         T, fitness = self._register(image, target, np.linalg.inv(T_source) @ guess)
-        return (T_source @ T if T is not None else None), fitness
+        pose = T_source @ T if T is not None else None
+        return (pose if pose is not None and self._plausible(guess, pose) else None), fitness
+
+    def _plausible(self, guess: np.ndarray, pose: np.ndarray) -> bool:
+        jump = np.linalg.inv(guess) @ pose
+        return bool(np.linalg.norm(jump[:3, 3]) <= self.s.max_jump_m
+                    and np.degrees(rotation_angle(jump[:3, :3])) <= self.s.max_jump_deg)
 
     def track(self, rgb: np.ndarray, depth: np.ndarray | None, K: CameraIntrinsics, t_colour_ns: int,
               t_depth_ns: int | None = None) -> TrackedFrame:
@@ -158,10 +176,11 @@ class KeyframeTracker:
         image, T_source = self.last_depth
         out = register_colour_only(image, rgb, K, np.linalg.inv(T_source) @ guess, self.s.iterations,
                                    self.s.depth_max, self.s.min_fitness)
-        if not out.ok:
+        pose = T_source @ out.T_source_target
+        if not out.ok or not self._plausible(guess, pose):
             self.failures += 1
             return TrackedFrame(guess, "failed", out.fitness)
-        return TrackedFrame(T_source @ out.T_source_target, "colour_only", out.fitness)
+        return TrackedFrame(pose, "colour_only", out.fitness)
 
     def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: Capture | None = None,
                       weak: bool = False) -> np.ndarray:
@@ -193,6 +212,15 @@ class KeyframeTracker:
             self.last_depth = (image, self.last_depth[1])
         self.keyframe = (image, self.keyframe[1])
         self.graph.replace_image(self.keyframe_serial, image)
+
+    def _speed(self, pose: np.ndarray, t_ns: int) -> float:
+        """Degrees per second the camera turned from the previous frame to this pose."""
+        assert self.previous is not None
+        _, T_prev, t_prev = self.previous
+        if self._correction is not None:  # a loop correction is no motion
+            T_prev = self._correction @ T_prev
+        dt = (t_ns - t_prev) * 1e-9
+        return float(np.degrees(rotation_angle((np.linalg.inv(T_prev) @ pose)[:3, :3]))) / dt if dt > 0 else 0.0
 
     def _track_rgbd(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
                     capture: Capture | None = None) -> tuple[TrackedFrame, OdometryImage]:
@@ -226,10 +254,14 @@ class KeyframeTracker:
             # Start over from here: a keyframe the camera has left behind would keep failing.
             # Only the motion model links it to what came before: a weak edge, which a loop edge to an earlier
             # keyframe overrides (that is the relocalisation).
+            self.keyframe_speed = self._speed(guess, t_ns)
             return TrackedFrame(self._new_keyframe(image, guess, t_ns, weak=True), "failed", fitness), image
         rel = np.linalg.inv(self.keyframe[1]) @ pose
         far = (np.degrees(rotation_angle(rel[:3, :3])) > s.keyframe_angle_deg
                or np.linalg.norm(rel[:3, 3]) > s.keyframe_distance_m or self.since_keyframe >= s.keyframe_interval)
-        if weak or far:
+        speed = self._speed(pose, t_ns)
+        calmed = s.sharp_speed_deg_s > 0 and self.keyframe_speed > s.sharp_speed_deg_s > 2 * speed
+        if weak or far or calmed:
+            self.keyframe_speed = speed
             return TrackedFrame(self._new_keyframe(image, pose, t_ns, capture), "keyframe", fitness), image
         return TrackedFrame(pose, "tracked", fitness), image
