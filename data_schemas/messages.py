@@ -137,7 +137,7 @@ def _raw_array(msg: RawImage, dtype: npt.DTypeLike) -> np.ndarray:
     if msg.step < row or len(msg.data) < msg.step * msg.height:
         raise ContractError(f"RawImage {msg.width}x{msg.height} {msg.encoding}: data too short for step {msg.step}")
     buf = np.frombuffer(msg.data, dtype=np.uint8, count=msg.step * msg.height).reshape(msg.height, msg.step)
-    return buf[:, :row].copy().view(dt).reshape(msg.height, msg.width).astype(np.dtype(dtype))
+    return buf[:, :row].copy().view(dt).reshape(msg.height, msg.width).astype(np.dtype(dtype), copy=False)
 
 
 def decode_depth(msg: RawImage) -> np.ndarray:

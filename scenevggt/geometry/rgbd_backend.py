@@ -65,7 +65,7 @@ class RGBDBackend:
             depths.append(d)
             confs.append(c)
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
-        depth = np.stack(depths).astype(np.float32)
+        depth = np.stack(depths).astype(np.float32, copy=False)  # float32 already: no second 13 MB copy
         conf = np.stack(confs)
         t1 = time.perf_counter()
         status, colour_only = {}, []

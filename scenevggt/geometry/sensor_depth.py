@@ -38,7 +38,7 @@ def depth_on_colour_grid(frame: Frame) -> np.ndarray | None:
     if frame.depth is None:
         return None
     depth = np.asarray(frame.depth, dtype=np.float32)
-    depth = np.where(depth > 0, depth, np.nan).astype(np.float32)
+    depth = np.where(depth > 0, depth, np.nan).astype(np.float32, copy=False)
     return on_colour_grid(depth, frame)
 
 
@@ -87,4 +87,4 @@ def depth_confidence(depth: np.ndarray, device_confidence: np.ndarray | None = N
     if device_confidence is not None and device_confidence.shape == z.shape:
         excess = excess * (np.asarray(device_confidence, np.float32) / max(float(device_confidence.max()), 1.0))
     conf = np.where(usable, 1.0 + excess, 1.0)
-    return conf.astype(np.float32)
+    return conf.astype(np.float32, copy=False)
