@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import os
 from bisect import bisect_right
-from collections import OrderedDict
+from collections import OrderedDict, deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Iterator, Sequence, TypeVar
 
@@ -27,6 +28,11 @@ from .records import CameraIntrinsics, Frame
 
 DEFAULT_DEPTH_MAX_DT_NS = 20_000_000
 DEFAULT_GT_MAX_DT_NS = 10_000_000
+
+#: Complete frames held back while the next ones' colour and depth images decode on a worker thread. PNG
+#: decoding (OpenCV) and the depth copies (numpy) run without the GIL, so the decode of the next frame
+#: overlaps the consumer's work on this one; the frames, their order and their content are unchanged.
+DECODE_AHEAD = 1
 
 
 def decode_color(data: bytes, where: str) -> np.ndarray:
@@ -220,20 +226,26 @@ class FrameSource:
         margin = max(self.depth_max_dt_ns, self.gt_max_dt_ns) * 5
         lo, hi = int(self.color_ns[0]) - margin, int(self.color_ns[-1]) + margin
         index = 0
-        for msg in self.file.messages(topics, start_ns=max(lo, 0), end_ns=hi):
-            try:
-                self._take(msg, pending, need_depth, need_gt)
-            except ContractError as exc:  # the decoders do not know the file: name it and the message
-                if str(exc).startswith(str(self.path)):
-                    raise
-                raise ContractError(f"{self.path}: {msg.topic} at t={msg.log_time_ns} ns: {exc}") from None
-            while pending:
-                c, parts = next(iter(pending.items()))
-                if not self._complete(c, parts):
-                    break
-                pending.popitem(last=False)
-                yield self._frame(index, c, parts)
-                index += 1
+        ready: deque[tuple[int, int, dict]] = deque()  # complete frames whose images may still be decoding
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="frame-decode") as decoder:
+            for msg in self.file.messages(topics, start_ns=max(lo, 0), end_ns=hi):
+                try:
+                    self._take(msg, pending, need_depth, need_gt, decoder)
+                except ContractError as exc:  # the decoders do not know the file: name it and the message
+                    if str(exc).startswith(str(self.path)):
+                        raise
+                    raise ContractError(f"{self.path}: {msg.topic} at t={msg.log_time_ns} ns: {exc}") from None
+                while pending:
+                    c, parts = next(iter(pending.items()))
+                    if not self._complete(c, parts):
+                        break
+                    pending.popitem(last=False)
+                    ready.append((index, c, parts))
+                    index += 1
+                while len(ready) > DECODE_AHEAD:
+                    yield self._frame(*ready.popleft())
+            while ready:
+                yield self._frame(*ready.popleft())
         for c, parts in pending.items():  # partners missing from the file: emit what there is
             if "rgb" not in parts:
                 raise ContractError(f"{self.path}: colour message at t={c} ns could not be read")
@@ -241,13 +253,17 @@ class FrameSource:
             index += 1
 
     def _take(self, msg: DecodedMessage, pending: "OrderedDict[int, dict]", need_depth: dict[int, int],
-              need_gt: dict[int, list[int]]) -> None:
-        """File one decoded message under the colour frame(s) waiting for it."""
+              need_gt: dict[int, list[int]], decoder: ThreadPoolExecutor | None = None) -> None:
+        """File one decoded message under the colour frame(s) waiting for it (images as futures of the
+        `decoder` thread when one is given)."""
         t = msg.log_time_ns
         if msg.topic == T.COLOR_IMAGE and t in pending:
-            pending[t]["rgb"] = decode_color_message(msg.message, f"{self.path}: colour at t={t} ns")
+            where = f"{self.path}: colour at t={t} ns"
+            pending[t]["rgb"] = (decoder.submit(decode_color_message, msg.message, where) if decoder
+                                 else decode_color_message(msg.message, where))
         elif msg.topic == T.DEPTH_IMAGE and t in need_depth:
-            pending[need_depth[t]]["depth"] = decode_depth(msg.message)
+            pending[need_depth[t]]["depth"] = decoder.submit(decode_depth, msg.message) if decoder \
+                else decode_depth(msg.message)
         elif msg.topic == T.DEPTH_CONFIDENCE and t in need_depth:
             pending[need_depth[t]]["confidence"] = decode_confidence(msg.message)
         elif msg.topic == T.GT_POSE and t in need_gt:
@@ -270,6 +286,9 @@ class FrameSource:
         return True
 
     def _frame(self, index: int, c: int, parts: dict) -> Frame:
+        for key in ("rgb", "depth"):
+            if isinstance(parts.get(key), Future):
+                self._resolve(c, parts, key)
         intr = self._color_intrinsics_at(c)
         rgb = parts["rgb"]
         if (rgb.shape[1], rgb.shape[0]) != (intr.width, intr.height):
@@ -287,6 +306,18 @@ class FrameSource:
                      depth_confidence=parts.get("confidence"), gt_T_world_camera=parts.get("gt"),
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None,
                      instance_scores=self._scores_at(c) if instances is not None else None)
+
+
+    def _resolve(self, c: int, parts: dict, key: str) -> None:
+        """The decoded image in place of its future; a decoder's error names the file and the message."""
+        try:
+            parts[key] = parts[key].result()
+        except ContractError as exc:
+            if str(exc).startswith(str(self.path)):
+                raise
+            t = self.depth_for.get(c, c) if key == "depth" else c
+            raise ContractError(f"{self.path}: {T.DEPTH_IMAGE if key == 'depth' else T.COLOR_IMAGE} at t={t} ns: "
+                                f"{exc}") from None
 
 
 _V = TypeVar("_V")
