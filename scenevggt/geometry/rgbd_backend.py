@@ -11,6 +11,7 @@ so they add nothing to the map) and are counted in `colour_only_frames`.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -48,39 +49,54 @@ class RGBDBackend:
     def failures(self) -> int:
         return self.tracker.failures
 
+    @staticmethod
+    def _sensor_depth(f: Frame) -> tuple[np.ndarray, np.ndarray, float]:
+        """The frame's depth on the colour grid, its confidence, and the seconds they took."""
+        t0 = time.perf_counter()
+        sensor = depth_on_colour_grid(f)
+        if sensor is None:
+            d = np.full((f.intrinsics.height, f.intrinsics.width), np.nan, np.float32)
+            c = np.ones(d.shape, np.float32)  # the floor: unusable
+        else:
+            d, c = sensor, depth_confidence(sensor, device_confidence_on_colour_grid(f))
+        return d, c, time.perf_counter() - t0
+
     def predict(self, frames: list[Frame]) -> ListPrediction:
         cfg = self.config
         t0 = time.perf_counter()
+        depth_s = 0.0
         depths, confs = [], []
-        for f in frames:
-            if f.index in self._depths:  # a keyframe the previous list had: same frame, same depth
-                d, c = self._depths[f.index]
-            else:
-                sensor = depth_on_colour_grid(f)
-                if sensor is None:
-                    d = np.full((f.intrinsics.height, f.intrinsics.width), np.nan, np.float32)
-                    c = np.ones(d.shape, np.float32)  # the floor: unusable
+        status, colour_only = {}, []
+        # Depth and confidence are prepared on a worker thread, ahead of the tracker: numpy, OpenCV and Open3D's
+        # odometry release the GIL, so a frame's depth work overlaps the registration of the one before it.
+        # The same arrays, the same tracking order: the same output.
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="rgbd-depth") as worker:
+            # A keyframe the previous list had is the same frame with the same depth: reused.
+            jobs = [None if f.index in self._depths else worker.submit(self._sensor_depth, f) for f in frames]
+            for f, job in zip(frames, jobs):
+                if job is None:
+                    d, c = self._depths[f.index]
                 else:
-                    d, c = sensor, depth_confidence(sensor, device_confidence_on_colour_grid(f))
-            depths.append(d)
-            confs.append(c)
+                    d, c, seconds = job.result()
+                    depth_s += seconds
+                depths.append(d)
+                confs.append(c)
+                if f.index in self._poses:
+                    status[f.index] = self.status.get(f.index, "known")
+                    continue
+                has_depth = f.depth is not None
+                rgb, small, K = downsample(f.rgb, d if has_depth else None, f.intrinsics, cfg.rgbd_width)
+                result = self.tracker.track(rgb, small, K, f.timestamp_ns, f.depth_timestamp_ns)
+                self._poses[f.index] = result.T_world_camera
+                status[f.index] = result.status
+                if not has_depth:
+                    colour_only.append(f.index)
+        t1 = time.perf_counter()
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
         depth = np.stack(depths).astype(np.float32, copy=False)  # float32 already: no second 13 MB copy
         conf = np.stack(confs)
-        t1 = time.perf_counter()
-        status, colour_only = {}, []
-        for f, d in zip(frames, depths):
-            if f.index in self._poses:
-                status[f.index] = self.status.get(f.index, "known")
-                continue
-            has_depth = f.depth is not None
-            rgb, small, K = downsample(f.rgb, d if has_depth else None, f.intrinsics, cfg.rgbd_width)
-            result = self.tracker.track(rgb, small, K, f.timestamp_ns, f.depth_timestamp_ns)
-            self._poses[f.index] = result.T_world_camera
-            status[f.index] = result.status
-            if not has_depth:
-                colour_only.append(f.index)
         t2 = time.perf_counter()
+        depth_s += t2 - t1
         origin = np.linalg.inv(self._poses[frames[0].index])
         T_list_camera = np.stack([origin @ self._poses[f.index] for f in frames])
         self._poses = {f.index: self._poses[f.index] for f in frames}
@@ -97,5 +113,5 @@ class RGBDBackend:
 
         E = np.linalg.inv(T_list_camera)
         return ListPrediction(E_camera_world=E, depth=depth, depth_conf=conf, intrinsics=intrinsics, metric=True,
-                              track=track, timings={"backend_depth_s": t1 - t0, "backend_odometry_s": t2 - t1},
+                              track=track, timings={"backend_depth_s": depth_s, "backend_odometry_s": t1 - t0},
                               continuous=True)
