@@ -58,6 +58,21 @@ class _Edge:
 Register = Callable[[OdometryImage, OdometryImage, np.ndarray], "tuple[np.ndarray | None, float]"]
 
 
+def _side_by_side(register: Register, sources: list[OdometryImage], target: OdometryImage,
+                  guesses: list[np.ndarray]) -> list["tuple[np.ndarray | None, float]"]:
+    """Each source registered against the target, in order; the independent registrations run on threads
+    side by side (Open3D's odometry releases the GIL and runs single-threaded, so each result is the one a
+    lone call gives)."""
+    if len(sources) < 2:
+        return [register(source, target, guess) for source, guess in zip(sources, guesses)]
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=len(sources) - 1, thread_name_prefix="loop-registration") as pool:
+        others = [pool.submit(register, source, target, guess) for source, guess in zip(sources[1:], guesses[1:])]
+        first = register(sources[0], target, guesses[0])
+        return [first] + [job.result() for job in others]
+
+
 @dataclass
 class KeyframeGraph:
     settings: GraphSettings
@@ -81,10 +96,11 @@ class KeyframeGraph:
                           weight=s.failed_link_weight if weak else 1.0)
         node = _Node(key, StoredImage.of(image), image, np.array(pose, dtype=np.float64), 1.0)
         found = 0
-        for candidate in self._candidates(pose, {previous.key} if previous is not None else set()):
-            guess = np.linalg.inv(candidate.pose) @ pose
-            candidate_image = self._image(candidate)
-            T, fitness = register(candidate_image, image, guess)
+        candidates = self._candidates(pose, {previous.key} if previous is not None else set())
+        images = [self._image(candidate) for candidate in candidates]
+        guesses = [np.linalg.inv(candidate.pose) @ pose for candidate in candidates]
+        for candidate, candidate_image, (T, fitness) in zip(candidates, images,
+                                                             _side_by_side(register, images, image, guesses)):
             if T is None or fitness < s.loop_min_overlap * candidate.reference_fitness:
                 continue
             self._connect(candidate_image, candidate.key, key, image, T, loop=True)
