@@ -49,9 +49,9 @@ class RGBDBackend:
     def failures(self) -> int:
         return self.tracker.failures
 
-    @staticmethod
-    def _sensor_depth(f: Frame) -> tuple[np.ndarray, np.ndarray, float]:
-        """The frame's depth on the colour grid, its confidence, and the seconds they took."""
+    def _sensor_depth(self, f: Frame, track: bool) -> tuple[np.ndarray, np.ndarray, tuple | None, float]:
+        """The frame's depth on the colour grid, its confidence, the tracker's input at the working resolution
+        (when `track`), and the seconds they took."""
         t0 = time.perf_counter()
         sensor = depth_on_colour_grid(f)
         if sensor is None:
@@ -59,7 +59,8 @@ class RGBDBackend:
             c = np.ones(d.shape, np.float32)  # the floor: unusable
         else:
             d, c = sensor, depth_confidence(sensor, device_confidence_on_colour_grid(f))
-        return d, c, time.perf_counter() - t0
+        small = downsample(f.rgb, sensor, f.intrinsics, self.config.rgbd_width) if track else None
+        return d, c, small, time.perf_counter() - t0
 
     def predict(self, frames: list[Frame]) -> ListPrediction:
         cfg = self.config
@@ -72,12 +73,14 @@ class RGBDBackend:
         # The same arrays, the same tracking order: the same output.
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="rgbd-depth") as worker:
             # A keyframe the previous list had is the same frame with the same depth: reused.
-            jobs = [None if f.index in self._depths else worker.submit(self._sensor_depth, f) for f in frames]
+            jobs = [None if f.index in self._depths else worker.submit(self._sensor_depth, f, f.index not in self._poses)
+                    for f in frames]
             for f, job in zip(frames, jobs):
+                small = None
                 if job is None:
                     d, c = self._depths[f.index]
                 else:
-                    d, c, seconds = job.result()
+                    d, c, small, seconds = job.result()
                     depth_s += seconds
                 depths.append(d)
                 confs.append(c)
@@ -85,8 +88,8 @@ class RGBDBackend:
                     status[f.index] = self.status.get(f.index, "known")
                     continue
                 has_depth = f.depth is not None
-                rgb, small, K = downsample(f.rgb, d if has_depth else None, f.intrinsics, cfg.rgbd_width)
-                result = self.tracker.track(rgb, small, K, f.timestamp_ns, f.depth_timestamp_ns)
+                rgb, small_depth, K = small or downsample(f.rgb, d if has_depth else None, f.intrinsics, cfg.rgbd_width)
+                result = self.tracker.track(rgb, small_depth, K, f.timestamp_ns, f.depth_timestamp_ns)
                 self._poses[f.index] = result.T_world_camera
                 status[f.index] = result.status
                 if not has_depth:
