@@ -60,12 +60,12 @@ def reject_depth_edges(depth: np.ndarray, jump: float) -> np.ndarray:
 
     if jump <= 0:
         return depth
-    z = np.nan_to_num(depth, nan=0.0).astype(np.float32)
+    z = np.nan_to_num(depth, nan=0.0).astype(np.float32, copy=False)
     kernel = np.ones((3, 3), np.uint8)
     hi = cv2.dilate(z, kernel)
     lo = cv2.erode(np.where(z > 0, z, np.float32(1e6)), kernel)
     edge = (hi - lo) > jump * np.maximum(z, 1e-3)
-    return np.where(edge | (z <= 0), np.nan, depth).astype(np.float32)
+    return np.where(edge | (z <= 0), np.nan, depth).astype(np.float32, copy=False)
 
 
 class KeyframeTracker:
