@@ -83,6 +83,9 @@ class GeometryConfig:
     rgbd_depth_max: float = 6.0  # metres used by odometry
     rgbd_edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     rgbd_depth_time: bool = True  # move depth to the colour instant (constant velocity) when their stamps differ
+    # The second alignment of a keyframe's first frame, after both depths are re-timed with the motion just
+    # measured, starts from the first one's result: only its finest levels are run (0 = all levels).
+    rgbd_realign_levels: int = 0
 
     # vggt backend
     vggt_resolution: int = 518  # model input width
@@ -111,6 +114,9 @@ class GeometryConfig:
             problems.append("rgbd_width must be >= 0 and rgbd_iterations positive")
         if not 0 <= self.rgbd_min_fitness <= 1 or not 0 <= self.rgbd_renew_overlap <= 1:
             problems.append("rgbd_min_fitness and rgbd_renew_overlap must be in [0, 1]")
+        if not 0 <= self.rgbd_realign_levels <= len(self.rgbd_iterations):
+            problems.append(f"rgbd_realign_levels must be in [0, {len(self.rgbd_iterations)}] (the pyramid's levels; "
+                            f"got {self.rgbd_realign_levels})")
         if self.rgbd_keyframe_interval < 1:
             problems.append("rgbd_keyframe_interval must be >= 1")
         if self.rgbd_keyframe_angle_deg <= 0 or self.rgbd_keyframe_distance_m <= 0 or self.rgbd_edge_jump < 0:

@@ -31,7 +31,7 @@ def tracker_settings(cfg: GeometryConfig) -> TrackerSettings:
                            keyframe_angle_deg=cfg.rgbd_keyframe_angle_deg,
                            keyframe_distance_m=cfg.rgbd_keyframe_distance_m,
                            keyframe_interval=cfg.rgbd_keyframe_interval, edge_jump=cfg.rgbd_edge_jump,
-                           compensate_depth_time=cfg.rgbd_depth_time)
+                           compensate_depth_time=cfg.rgbd_depth_time, realign_levels=cfg.rgbd_realign_levels)
 
 
 class RGBDBackend:

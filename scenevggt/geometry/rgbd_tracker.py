@@ -40,6 +40,7 @@ class TrackerSettings:
     keyframe_interval: int = 30  # ... or after this many frames
     edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     compensate_depth_time: bool = True
+    realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
@@ -102,15 +103,16 @@ class KeyframeTracker:
         return (self.s.compensate_depth_time and t_depth_ns is not None
                 and abs(t_depth_ns - t_colour_ns) * 1e-9 >= MIN_OFFSET_S)
 
-    def _register(self, source: OdometryImage, target: OdometryImage,
-                  guess: np.ndarray) -> tuple[np.ndarray | None, float]:
-        out = register(source, target, guess, self.s.method, self.s.iterations, self.s.depth_max, self.s.min_fitness)
+    def _register(self, source: OdometryImage, target: OdometryImage, guess: np.ndarray,
+                  levels: int = 0) -> tuple[np.ndarray | None, float]:
+        iterations = self.s.iterations[-levels:] if levels else self.s.iterations
+        out = register(source, target, guess, self.s.method, iterations, self.s.depth_max, self.s.min_fitness)
         return (out.T_source_target if out.ok else None), out.fitness
 
     def _align(self, source: tuple[OdometryImage, np.ndarray], target: OdometryImage,
-               guess: np.ndarray) -> tuple[np.ndarray | None, float]:
+               guess: np.ndarray, levels: int = 0) -> tuple[np.ndarray | None, float]:
         image, T_source = source
-        T, fitness = self._register(image, target, np.linalg.inv(T_source) @ guess)
+        T, fitness = self._register(image, target, np.linalg.inv(T_source) @ guess, levels)
         return (T_source @ T if T is not None else None), fitness
 
     def track(self, rgb: np.ndarray, depth: np.ndarray | None, K: CameraIntrinsics, t_colour_ns: int,
@@ -210,7 +212,8 @@ class KeyframeTracker:
                     self._refresh_keyframe(velocity)
                 if capture is not None:
                     image = self._image(*capture, velocity)
-                pose, fitness = self._align(self.keyframe, image, pose)
+                # It starts from the first alignment's result, so the finest levels may be enough.
+                pose, fitness = self._align(self.keyframe, image, pose, s.realign_levels)
             self.reference_fitness = fitness
             self.graph.set_reference_fitness(self.keyframe_serial, fitness)
         weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
