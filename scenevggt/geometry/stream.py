@@ -9,6 +9,7 @@ outlives a block.
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,9 +79,15 @@ class GeometryStream:
         timings: dict[str, float] = {}
         k = len(self.memory)
         frames = [kf.frame for kf in self.memory] + list(block)
-        t0 = time.perf_counter()
-        pred = self.backend.predict(frames)
-        t1 = time.perf_counter()
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="keyframes") as worker:
+            # The block's keyframes depend on its images only: counted (OpenCV's ORB, without the GIL) while the
+            # backend runs.
+            chosen_job = worker.submit(block_keyframes, list(block), cfg.keyframes, cfg.keyframe_strategy,
+                                       cfg.orb_features, cfg.orb_width)
+            t0 = time.perf_counter()
+            pred = self.backend.predict(frames)
+            t1 = time.perf_counter()
+            chosen = chosen_job.result()
         timings["backend_s"] = t1 - t0
         timings.update(pred.timings)
 
@@ -108,7 +115,6 @@ class GeometryStream:
         t3 = time.perf_counter()
         timings["align_smooth_s"] = t3 - t2
 
-        chosen = block_keyframes(list(block), cfg.keyframes, cfg.keyframe_strategy, cfg.orb_features, cfg.orb_width)
         anchor = T_smooth if cfg.anchor_pose == "smoothed" and not pred.continuous else T_raw
         self.memory = [Keyframe(frame=block[i], E_anchor=np.linalg.inv(anchor[k + i]), T_world_camera_raw=T_raw[k + i],
                                 T_world_camera_smoothed=T_smooth[k + i], depth=depth[k + i], mask=masks[k + i])
