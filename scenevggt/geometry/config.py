@@ -84,8 +84,11 @@ class GeometryConfig:
     rgbd_edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     rgbd_depth_time: bool = True  # move depth to the colour instant (constant velocity) when their stamps differ
     # The second alignment of a keyframe's first frame, after both depths are re-timed with the motion just
-    # measured, starts from the first one's result: only its finest levels are run (0 = all levels).
-    rgbd_realign_levels: int = 0
+    # measured, starts from the first one's result: only its finest levels are run (0 = all levels). Tracker
+    # alone, TUM fr1/rpy started at frames 0/4/9 and the realistic seeds 0/1/2: ATE 29.7/35.5/35.1 and
+    # 27.4/20.0/21.7 mm (mean 28.2) against 30.8/39.7/31.7 and 27.0/20.4/21.7 (mean 28.6) with all four levels;
+    # the finest level alone: 38.3/32.8/42.0 mm on fr1/rpy, dropped.
+    rgbd_realign_levels: int = 2
 
     # vggt backend
     vggt_resolution: int = 518  # model input width

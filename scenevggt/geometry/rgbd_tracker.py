@@ -40,7 +40,7 @@ class TrackerSettings:
     keyframe_interval: int = 30  # ... or after this many frames
     edge_jump: float = 0.05  # drop depth pixels whose 3x3 neighbourhood spans more than this fraction of z
     compensate_depth_time: bool = True
-    realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
+    realign_levels: int = 2  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
