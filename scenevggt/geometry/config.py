@@ -88,6 +88,12 @@ class GeometryConfig:
     # reference for the frames after it. Measured on TUM fr1/rpy (starts 0/4/9) and the realistic scene
     # (seeds 0/1/2): see rgbd_tracker.TrackerSettings.sharp_speed_deg_s.
     rgbd_sharp_speed_deg_s: float = 30.0
+    # The second alignment of a keyframe's first frame, after both depths are re-timed with the motion just
+    # measured, starts from the first one's result: only its finest levels are run (0 = all levels). Tracker
+    # alone, TUM fr1/rpy started at frames 0/4/9 and the realistic seeds 0/1/2: ATE 29.7/35.5/35.1 and
+    # 27.4/20.0/21.7 mm (mean 28.2) against 30.8/39.7/31.7 and 27.0/20.4/21.7 (mean 28.6) with all four levels;
+    # the finest level alone: 38.3/32.8/42.0 mm on fr1/rpy, dropped.
+    rgbd_realign_levels: int = 2
 
     # vggt backend
     vggt_resolution: int = 518  # model input width
@@ -116,6 +122,9 @@ class GeometryConfig:
             problems.append("rgbd_width must be >= 0 and rgbd_iterations positive")
         if not 0 <= self.rgbd_min_fitness <= 1 or not 0 <= self.rgbd_renew_overlap <= 1:
             problems.append("rgbd_min_fitness and rgbd_renew_overlap must be in [0, 1]")
+        if not 0 <= self.rgbd_realign_levels <= len(self.rgbd_iterations):
+            problems.append(f"rgbd_realign_levels must be in [0, {len(self.rgbd_iterations)}] (the pyramid's levels; "
+                            f"got {self.rgbd_realign_levels})")
         if self.rgbd_keyframe_interval < 1:
             problems.append("rgbd_keyframe_interval must be >= 1")
         if self.rgbd_keyframe_angle_deg <= 0 or self.rgbd_keyframe_distance_m <= 0 or self.rgbd_edge_jump < 0:

@@ -51,6 +51,7 @@ class TrackerSettings:
     # converge 0.6 m off with half its pixels inliers.
     max_jump_m: float = 0.15
     max_jump_deg: float = 10.0
+    realign_levels: int = 2  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
@@ -71,12 +72,12 @@ def reject_depth_edges(depth: np.ndarray, jump: float) -> np.ndarray:
 
     if jump <= 0:
         return depth
-    z = np.nan_to_num(depth, nan=0.0).astype(np.float32)
+    z = np.nan_to_num(depth, nan=0.0).astype(np.float32, copy=False)
     kernel = np.ones((3, 3), np.uint8)
     hi = cv2.dilate(z, kernel)
     lo = cv2.erode(np.where(z > 0, z, np.float32(1e6)), kernel)
     edge = (hi - lo) > jump * np.maximum(z, 1e-3)
-    return np.where(edge | (z <= 0), np.nan, depth).astype(np.float32)
+    return np.where(edge | (z <= 0), np.nan, depth).astype(np.float32, copy=False)
 
 
 class KeyframeTracker:
@@ -114,15 +115,16 @@ class KeyframeTracker:
         return (self.s.compensate_depth_time and t_depth_ns is not None
                 and abs(t_depth_ns - t_colour_ns) * 1e-9 >= MIN_OFFSET_S)
 
-    def _register(self, source: OdometryImage, target: OdometryImage,
-                  guess: np.ndarray) -> tuple[np.ndarray | None, float]:
-        out = register(source, target, guess, self.s.method, self.s.iterations, self.s.depth_max, self.s.min_fitness)
+    def _register(self, source: OdometryImage, target: OdometryImage, guess: np.ndarray,
+                  levels: int = 0) -> tuple[np.ndarray | None, float]:
+        iterations = self.s.iterations[-levels:] if levels else self.s.iterations
+        out = register(source, target, guess, self.s.method, iterations, self.s.depth_max, self.s.min_fitness)
         return (out.T_source_target if out.ok else None), out.fitness
 
     def _align(self, source: tuple[OdometryImage, np.ndarray], target: OdometryImage,
-               guess: np.ndarray) -> tuple[np.ndarray | None, float]:
+               guess: np.ndarray, levels: int = 0) -> tuple[np.ndarray | None, float]:
         image, T_source = source
-        T, fitness = self._register(image, target, np.linalg.inv(T_source) @ guess)
+        T, fitness = self._register(image, target, np.linalg.inv(T_source) @ guess, levels)
         pose = T_source @ T if T is not None else None
         return (pose if pose is not None and self._plausible(guess, pose) else None), fitness
 
@@ -238,7 +240,8 @@ class KeyframeTracker:
                     self._refresh_keyframe(velocity)
                 if capture is not None:
                     image = self._image(*capture, velocity)
-                pose, fitness = self._align(self.keyframe, image, pose)
+                # It starts from the first alignment's result, so the finest levels may be enough.
+                pose, fitness = self._align(self.keyframe, image, pose, s.realign_levels)
             self.reference_fitness = fitness
             self.graph.set_reference_fitness(self.keyframe_serial, fitness)
         weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
