@@ -92,8 +92,10 @@ class GeometryConfig:
     # measured, starts from the first one's result: only its finest levels are run (0 = all levels). Tracker
     # alone, TUM fr1/rpy started at frames 0/4/9 and the realistic seeds 0/1/2: ATE 29.7/35.5/35.1 and
     # 27.4/20.0/21.7 mm (mean 28.2) against 30.8/39.7/31.7 and 27.0/20.4/21.7 (mean 28.6) with all four levels;
-    # the finest level alone: 38.3/32.8/42.0 mm on fr1/rpy, dropped.
-    rgbd_realign_levels: int = 2
+    # the finest level alone: 38.3/32.8/42.0 mm on fr1/rpy, dropped. With the sharp-keyframe rule on, the two
+    # finest levels lose on 5 of the 6 runs (fr1/rpy 33.6/33.8/28.3 against 27.6/32.5/32.8, realistic 24.5/20.9/
+    # 22.4 against 24.4/20.3/22.2 mm) for ~3 % of the frame time, so all levels stay the default.
+    rgbd_realign_levels: int = 0
 
     # vggt backend
     vggt_resolution: int = 518  # model input width

@@ -51,7 +51,7 @@ class TrackerSettings:
     # converge 0.6 m off with half its pixels inliers.
     max_jump_m: float = 0.15
     max_jump_deg: float = 10.0
-    realign_levels: int = 2  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
+    realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
