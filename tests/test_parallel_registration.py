@@ -12,19 +12,12 @@ import scenevggt.geometry.determinism as determinism
 from data_schemas.records import CameraIntrinsics
 from scenevggt.geometry.keyframe_graph import _side_by_side
 from scenevggt.geometry.rgbd_odometry import register, wrap
-from scenevggt.testing.toy_scene import ToyRoom, look_at
+from scenevggt.testing.toy_scene import ToyRoom, yawed_view
 
 K = CameraIntrinsics(160, 120, 136.0, 136.0, 79.5, 59.5)
 
 
-def _view(yaw_deg: float, shift_m: float) -> np.ndarray:
-    T = look_at(np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.3, 1.5]))
-    a = np.radians(yaw_deg)
-    R = np.eye(4)
-    R[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
-    T = T @ R
-    T[:3, 3] += [shift_m, 0.0, 0.0]
-    return T
+_view = yawed_view
 
 
 def _register(source, target, guess):

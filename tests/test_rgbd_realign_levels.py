@@ -15,18 +15,14 @@ from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.rgbd_backend import tracker_settings
 from scenevggt.geometry.rgbd_odometry import ITERATIONS
 from scenevggt.geometry.rgbd_tracker import KeyframeTracker
-from scenevggt.testing.toy_scene import ToyRoom, look_at
+from scenevggt.testing.toy_scene import ToyRoom, yawed_view
 
 K = CameraIntrinsics(160, 120, 136.0, 136.0, 79.5, 59.5)
 LAGS_S = (0.012, 0.004, 0.015, 0.009, 0.018)  # depth after colour: every frame is re-timed
 
 
 def _pose(t: float) -> np.ndarray:
-    T = look_at(np.array([0.0, 0.0, -1.2]), np.array([0.0, 0.3, 1.5]))
-    a = np.radians(40.0) * t
-    R = np.eye(4)
-    R[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
-    return T @ R
+    return yawed_view(40.0 * t, eye_z=-1.2)
 
 
 @pytest.fixture(scope="module")

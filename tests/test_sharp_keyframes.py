@@ -10,7 +10,7 @@ from scenevggt.geometry.config import GeometryConfig
 from scenevggt.errors import ConfigError
 from scenevggt.geometry.rgbd_backend import tracker_settings
 from scenevggt.geometry.rgbd_tracker import KeyframeTracker, TrackerSettings
-from scenevggt.testing.toy_scene import ToyRoom, look_at
+from scenevggt.testing.toy_scene import ToyRoom, yawed_view
 
 K = CameraIntrinsics(160, 120, 136.0, 136.0, 79.5, 59.5)
 FRAME_NS = 33_333_333
@@ -18,12 +18,7 @@ FRAME_NS = 33_333_333
 YAWS = [0.0, 0.0, 0.0, 4.0, 8.0, 12.0, 16.0, 16.0, 16.0, 16.0, 16.0]
 
 
-def _yawed(deg: float) -> np.ndarray:
-    T = look_at(np.array([0.0, 0.0, -1.0]), np.array([0.0, 0.3, 1.5]))
-    a = np.radians(deg)
-    R = np.eye(4)
-    R[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
-    return T @ R
+_yawed = yawed_view
 
 
 @pytest.fixture(scope="module")
@@ -67,9 +62,7 @@ def test_the_setting_reaches_the_tracker_and_is_validated():
 
 
 def _shifted(metres: float) -> np.ndarray:
-    T = _yawed(0.0)
-    T[:3, 3] += [metres, 0.0, 0.0]
-    return T
+    return yawed_view(0.0, metres)
 
 
 @pytest.fixture(scope="module")

@@ -85,6 +85,18 @@ def look_at(eye: np.ndarray, target: np.ndarray, up: npt.ArrayLike = (0.0, -1.0,
     return T
 
 
+def yawed_view(yaw_deg: float, shift_m: float = 0.0, eye_z: float = -1.0) -> np.ndarray:
+    """A camera at (shift_m, 0, eye_z) looking into the room, turned yaw_deg about its own vertical axis: the
+    test views of the tracker and its pose graph (a turn of known size, a sideways step of known length)."""
+    T = look_at(np.array([0.0, 0.0, eye_z]), np.array([0.0, 0.3, 1.5]))
+    a = np.radians(yaw_deg)
+    R = np.eye(4)
+    R[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
+    T = T @ R
+    T[:3, 3] += [shift_m, 0.0, 0.0]
+    return T
+
+
 def handheld_path(num_frames: int, fps: int = FPS, seed: int = 0, loops: float = 1.0) -> np.ndarray:
     """A walking-speed loop with hand shake: [N, 4, 4] camera-to-world poses; revisits itself after `loops`."""
     rng = np.random.default_rng(seed)
