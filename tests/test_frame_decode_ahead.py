@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 import threading
+import time
 
 import pytest
 
@@ -55,7 +56,12 @@ def test_images_decode_off_the_consumers_thread_one_frame_ahead(scene, monkeypat
     monkeypatch.setattr(frames_module, "decode_color_message", spy)
     source = iter(FrameSource(scene))
     next(source)
-    assert len(decoded) >= 2  # the second frame's colour was read (and submitted) before the first was handed out
+    # The second frame's colour was submitted before the first was handed out; the worker decodes it without the
+    # consumer asking for another frame (it may not have started yet when next() returns: wait for it, bounded).
+    deadline = time.monotonic() + 10.0
+    while len(decoded) < 2 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(decoded) >= 2
     assert threads and all(t is not threading.main_thread() for t in threads)
 
 
