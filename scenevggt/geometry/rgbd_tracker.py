@@ -9,6 +9,8 @@ when the overlap (odometry fitness) falls or the camera has turned or moved too 
 registration is retried against the previous frame and the better one kept. Overlap is judged relative
 to the keyframe's first registration, so it does not depend on how much valid depth a sensor delivers. Colour frames without
 depth are aligned photometrically against the last frame that had depth and never become keyframes.
+A keyframe made in a fast turn (blurred, sheared by the rolling shutter) is replaced by the first calm frame after
+it, and a registration that lands farther from the motion model than a hand can move in a frame counts as failed.
 """
 
 from __future__ import annotations
