@@ -29,7 +29,11 @@ class GraphSettings:
     loop_angle_deg: float = 20.0  # an earlier keyframe is a loop candidate within this viewing-direction angle
     loop_distance_m: float = 0.3  # ... and this distance between camera centres
     loop_candidates: int = 2  # registrations tried per new keyframe, nearest first
-    skip_recent: int = 2  # the newest keyframes are already chained to the new one
+    # The newest keyframe is already chained to the new one; the one before it is not, and its registration is a
+    # second, independent measurement of the new link (1 instead of 2, tracker alone on TUM fr1/rpy from frames
+    # 0/4/9 and the realistic seeds 0/1/2: ATE 27.5/27.7/32.8 and 24.2/20.0/22.5 mm against 27.6/32.5/32.8 and
+    # 24.4/20.3/22.2 mm).
+    skip_recent: int = 1
     loop_min_overlap: float = 0.8  # accepted above this fraction of the candidate's own reference fitness
     max_correspondence_m: float = 0.03  # the information matrices' inlier distance
     edge_prune: float = 0.25  # line-process weight below which a loop edge is dropped
