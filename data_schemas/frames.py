@@ -307,7 +307,6 @@ class FrameSource:
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None,
                      instance_scores=self._scores_at(c) if instances is not None else None)
 
-
     def _resolve(self, c: int, parts: dict, key: str) -> None:
         """The decoded image in place of its future; a decoder's error names the file and the message."""
         try:

@@ -85,8 +85,9 @@ class GeometryConfig:
     rgbd_depth_time: bool = True  # move depth to the colour instant (constant velocity) when their stamps differ
     # A keyframe made while the camera turned faster than this (deg/s) is replaced by the first frame turning at
     # less than half of it (0 = off): blur and rolling shutter make a keyframe taken in a fast turn a poor
-    # reference for the frames after it. Measured on TUM fr1/rpy (starts 0/4/9) and the realistic scene
-    # (seeds 0/1/2): see rgbd_tracker.TrackerSettings.sharp_speed_deg_s.
+    # reference for the frames after it. Tracker alone, TUM fr1/rpy started at frames 0/4/9 and the realistic
+    # seeds 0/1/2: ATE 27.6/32.5/32.8 and 24.4/20.3/22.2 mm against 30.8/39.7/31.7 and 27.0/20.4/21.7 mm off;
+    # 20 and 45 deg/s land in the same band.
     rgbd_sharp_speed_deg_s: float = 30.0
     # The second alignment of a keyframe's first frame, after both depths are re-timed with the motion just
     # measured, starts from the first one's result: only its finest levels are run (0 = all levels). Tracker

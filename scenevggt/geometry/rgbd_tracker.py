@@ -187,12 +187,14 @@ class KeyframeTracker:
         return TrackedFrame(pose, "colour_only", out.fitness)
 
     def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: Capture | None = None,
-                      weak: bool = False) -> np.ndarray:
+                      weak: bool = False, speed: float = 0.0) -> np.ndarray:
         """Make the frame the keyframe and add it to the graph, linked to the keyframe it was tracked from
-        (`weak`: only by the motion model); returns its pose, corrected when the graph closed a loop."""
+        (`weak`: only by the motion model; `speed`: deg/s the camera turned at); returns its pose, corrected
+        when the graph closed a loop."""
         tracked_from = self.keyframe_serial if self.keyframe is not None else None
         self.keyframe_serial += 1
         self.keyframe_time = t_ns
+        self.keyframe_speed = speed
         self.keyframe_capture = capture  # raw inputs while its depth awaits a better velocity
         self.since_keyframe = 0
         self.reference_fitness = None
@@ -220,9 +222,7 @@ class KeyframeTracker:
     def _speed(self, pose: np.ndarray, t_ns: int) -> float:
         """Degrees per second the camera turned from the previous frame to this pose."""
         assert self.previous is not None
-        _, T_prev, t_prev = self.previous
-        if self._correction is not None:  # a loop correction is no motion
-            T_prev = self._correction @ T_prev
+        _, T_prev, t_prev = self.previous  # already corrected when the graph moved the last keyframe
         dt = (t_ns - t_prev) * 1e-9
         return float(np.degrees(rotation_angle((np.linalg.inv(T_prev) @ pose)[:3, :3]))) / dt if dt > 0 else 0.0
 
@@ -259,14 +259,13 @@ class KeyframeTracker:
             # Start over from here: a keyframe the camera has left behind would keep failing.
             # Only the motion model links it to what came before: a weak edge, which a loop edge to an earlier
             # keyframe overrides (that is the relocalisation).
-            self.keyframe_speed = self._speed(guess, t_ns)
-            return TrackedFrame(self._new_keyframe(image, guess, t_ns, weak=True), "failed", fitness), image
+            return TrackedFrame(self._new_keyframe(image, guess, t_ns, weak=True, speed=self._speed(guess, t_ns)),
+                                "failed", fitness), image
         rel = np.linalg.inv(self.keyframe[1]) @ pose
         far = (np.degrees(rotation_angle(rel[:3, :3])) > s.keyframe_angle_deg
                or np.linalg.norm(rel[:3, 3]) > s.keyframe_distance_m or self.since_keyframe >= s.keyframe_interval)
         speed = self._speed(pose, t_ns)
         calmed = s.sharp_speed_deg_s > 0 and self.keyframe_speed > s.sharp_speed_deg_s > 2 * speed
         if weak or far or calmed:
-            self.keyframe_speed = speed
-            return TrackedFrame(self._new_keyframe(image, pose, t_ns, capture), "keyframe", fitness), image
+            return TrackedFrame(self._new_keyframe(image, pose, t_ns, capture, speed=speed), "keyframe", fitness), image
         return TrackedFrame(pose, "tracked", fitness), image
