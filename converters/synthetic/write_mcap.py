@@ -13,13 +13,10 @@ PNG encoding runs on a small thread pool (OpenCV releases the GIL) while the nex
 from __future__ import annotations
 
 import os
-import queue
-import threading
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import asdict
 from pathlib import Path
-from typing import Iterator, TypeVar
 
 import cv2
 import numpy as np
@@ -30,6 +27,7 @@ from data_schemas.json_messages import (change_events_message, instance_classes_
                                         seat_answers_message)
 from data_schemas.messages import (calibration, compressed_image, depth_image_metres, frame_transforms, pose_in_frame,
                                    raw_image, CONFIDENCE_ENCODING, INSTANCE_ENCODING)
+from data_schemas.read_ahead import ReadAhead
 from data_schemas.writer import McapWriter
 
 from ..common import CONVERTER_VERSION, ConversionReport, progress_bar
@@ -38,52 +36,10 @@ from .generate import SynthFrame, iter_synthetic_frames
 from .script import Timeline
 from .sensor_timing import SensorTiming
 
-T = TypeVar("T")
-
 PNG_LEVEL = 1  # fast; the files are test data, not archives
 PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, PNG_LEVEL, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]  # RLE:
 # on these flat-shaded textures both faster and smaller than the default filter strategy
 PIPELINE_DEPTH = 4  # frames whose PNGs may be encoding while the next ones render
-
-
-def prefetch(items: Iterator[T], depth: int) -> Iterator[T]:
-    """Run a generator on a background thread, `depth` items ahead (numpy and Open3D release the GIL, so
-    rendering the next frames overlaps with encoding and writing this one). Exceptions surface here."""
-    q: queue.Queue = queue.Queue(maxsize=depth)
-    done = object()
-    stop = threading.Event()
-
-    def put(entry) -> bool:
-        while not stop.is_set():
-            try:
-                q.put(entry, timeout=0.1)
-                return True
-            except queue.Full:
-                continue
-        return False
-
-    def work() -> None:
-        try:
-            for item in items:
-                if not put((True, item)):
-                    return
-            put((True, done))
-        except BaseException as exc:  # noqa: BLE001 - handed to the consumer
-            put((False, exc))
-
-    thread = threading.Thread(target=work, name="synth-render", daemon=True)
-    thread.start()
-    try:
-        while True:
-            ok, item = q.get()
-            if not ok:
-                raise item
-            if item is done:
-                return
-            yield item
-    finally:
-        stop.set()
-        thread.join()
 
 
 def encode_png(rgb: np.ndarray) -> bytes:
@@ -188,7 +144,7 @@ def generate_synthetic_mcap(path: str | os.PathLike, config: SynthConfig = Synth
                 bar.update(1)
 
         try:
-            for frame in prefetch(iter_synthetic_frames(config, threads=threads), depth=2):
+            for frame in ReadAhead(iter_synthetic_frames(config, threads=threads), 2, name="synth-render"):
                 if frame.depth is None and config.drop_unpaired:
                     bar.update(1)
                     continue

@@ -10,8 +10,10 @@ so they add nothing to the map) and are counted in `colour_only_frames`.
 
 from __future__ import annotations
 
+import threading
 import time
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -35,7 +37,29 @@ def tracker_settings(cfg: GeometryConfig) -> TrackerSettings:
                            realign_levels=cfg.rgbd_realign_levels)
 
 
+@dataclass
+class _Tracked:
+    """One frame's tracking, done once, when the frame is first seen (announced or listed)."""
+
+    depth: np.ndarray  # on the colour grid, NaN invalid (all NaN without sensor depth)
+    confidence: np.ndarray
+    T_world_camera: np.ndarray
+    status: str
+    colour_only: bool
+    failures: int  # the tracker's failure count after this frame
+    depth_s: float
+    odometry_s: float
+
+
 class RGBDBackend:
+    """Frames are tracked on one worker thread, in the order they are first seen, and their depth is prepared
+    on another, a frame ahead: numpy, OpenCV and Open3D's odometry release the GIL.
+
+    A driver that knows the coming frames announces them (`prefetch`, in push order), so the next block is
+    tracked while the pipeline maps and writes the last one. The tracker sees the same frames in the same
+    order either way: the same output.
+    """
+
     name = "rgbd"
 
     def __init__(self, config: GeometryConfig) -> None:
@@ -45,14 +69,19 @@ class RGBDBackend:
         self.colour_only_frames: list[int] = []  # frames of the last list tracked without depth (first seen there)
         self.status: dict[int, str] = {}  # frame index -> tracker status (frames of the last list)
         self._depths: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # frame index -> (depth, confidence), last list
+        self._failures = 0  # as of the last frame of the last list
+        self._pending: dict[int, Future[_Tracked]] = {}  # announced frames, tracked or being tracked
+        self._lock = threading.Lock()
+        self._depth_worker: ThreadPoolExecutor | None = None
+        self._track_worker: ThreadPoolExecutor | None = None
 
     @property
     def failures(self) -> int:
-        return self.tracker.failures
+        return self._failures
 
-    def _sensor_depth(self, f: Frame, track: bool) -> tuple[np.ndarray, np.ndarray, tuple | None, float]:
-        """The frame's depth on the colour grid, its confidence, the tracker's input at the working resolution
-        (when `track`), and the seconds they took."""
+    def _sensor_depth(self, f: Frame) -> tuple[np.ndarray, np.ndarray, tuple, float]:
+        """The frame's depth on the colour grid, its confidence, the tracker's input at the working resolution,
+        and the seconds they took."""
         t0 = time.perf_counter()
         sensor = depth_on_colour_grid(f)
         if sensor is None:
@@ -60,47 +89,66 @@ class RGBDBackend:
             c = np.ones(d.shape, np.float32)  # the floor: unusable
         else:
             d, c = sensor, depth_confidence(sensor, device_confidence_on_colour_grid(f))
-        small = downsample(f.rgb, sensor, f.intrinsics, self.config.rgbd_width) if track else None
+        small = downsample(f.rgb, sensor, f.intrinsics, self.config.rgbd_width)
         return d, c, small, time.perf_counter() - t0
 
-    def predict(self, frames: list[Frame]) -> ListPrediction:
-        cfg = self.config
+    def _track(self, f: Frame, depth_job: Future) -> _Tracked:
+        d, c, (rgb, small_depth, K), depth_s = depth_job.result()
         t0 = time.perf_counter()
-        depth_s = 0.0
+        result = self.tracker.track(rgb, small_depth, K, f.timestamp_ns, f.depth_timestamp_ns)
+        return _Tracked(d, c, result.T_world_camera, result.status, f.depth is None, self.tracker.failures, depth_s,
+                        time.perf_counter() - t0)
+
+    def _submit(self, f: Frame) -> Future[_Tracked]:
+        if self._track_worker is None or self._depth_worker is None:
+            self._depth_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rgbd-depth")
+            self._track_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="rgbd-track")
+        return self._track_worker.submit(self._track, f, self._depth_worker.submit(self._sensor_depth, f))
+
+    def prefetch(self, frame: Frame) -> None:
+        """Start tracking a frame that will be pushed (frames announced in push order, each once)."""
+        with self._lock:
+            if frame.index not in self._pending and frame.index not in self._poses:
+                self._pending[frame.index] = self._submit(frame)
+
+    def close(self) -> None:
+        """Stop the workers; frames announced but never listed are dropped."""
+        with self._lock:
+            for worker in (self._track_worker, self._depth_worker):
+                if worker is not None:
+                    worker.shutdown(wait=True, cancel_futures=True)
+            self._track_worker = self._depth_worker = None
+            self._pending.clear()
+
+    def predict(self, frames: list[Frame]) -> ListPrediction:
+        t0 = time.perf_counter()
+        depth_s = odometry_s = 0.0
         depths, confs = [], []
         status, colour_only = {}, []
-        # Depth and confidence are prepared on a worker thread, ahead of the tracker: numpy, OpenCV and Open3D's
-        # odometry release the GIL, so a frame's depth work overlaps the registration of the one before it.
-        # The same arrays, the same tracking order: the same output.
-        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="rgbd-depth") as worker:
-            # A keyframe the previous list had is the same frame with the same depth: reused.
-            jobs = [None if f.index in self._depths else worker.submit(self._sensor_depth, f, f.index not in self._poses)
+        with self._lock:  # frames never announced are tracked now, in list order
+            jobs = [None if f.index in self._poses else self._pending.pop(f.index, None) or self._submit(f)
                     for f in frames]
-            for f, job in zip(frames, jobs):
-                small = None
-                if job is None:
-                    d, c = self._depths[f.index]
-                else:
-                    d, c, small, seconds = job.result()
-                    depth_s += seconds
-                depths.append(d)
-                confs.append(c)
-                if f.index in self._poses:
-                    status[f.index] = self.status.get(f.index, "known")
-                    continue
-                has_depth = f.depth is not None
-                rgb, small_depth, K = small or downsample(f.rgb, d if has_depth else None, f.intrinsics, cfg.rgbd_width)
-                result = self.tracker.track(rgb, small_depth, K, f.timestamp_ns, f.depth_timestamp_ns)
-                self._poses[f.index] = result.T_world_camera
-                status[f.index] = result.status
-                if not has_depth:
+        for f, job in zip(frames, jobs):
+            if job is None:  # a keyframe the previous list had: the same frame, the same depth and pose
+                d, c = self._depths[f.index]
+                status[f.index] = self.status.get(f.index, "known")
+            else:
+                tracked = job.result()
+                d, c = tracked.depth, tracked.confidence
+                depth_s += tracked.depth_s
+                odometry_s += tracked.odometry_s
+                self._poses[f.index] = tracked.T_world_camera
+                status[f.index] = tracked.status
+                self._failures = tracked.failures
+                if tracked.colour_only:
                     colour_only.append(f.index)
+            depths.append(d)
+            confs.append(c)
         t1 = time.perf_counter()
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
         depth = np.stack(depths).astype(np.float32, copy=False)  # float32 already: no second 13 MB copy
         conf = np.stack(confs)
-        t2 = time.perf_counter()
-        depth_s += t2 - t1
+        depth_s += time.perf_counter() - t1
         origin = np.linalg.inv(self._poses[frames[0].index])
         T_list_camera = np.stack([origin @ self._poses[f.index] for f in frames])
         self._poses = {f.index: self._poses[f.index] for f in frames}
@@ -117,5 +165,6 @@ class RGBDBackend:
 
         E = np.linalg.inv(T_list_camera)
         return ListPrediction(E_camera_world=E, depth=depth, depth_conf=conf, intrinsics=intrinsics, metric=True,
-                              track=track, timings={"backend_depth_s": depth_s, "backend_odometry_s": t1 - t0},
+                              track=track, timings={"backend_depth_s": depth_s, "backend_odometry_s": odometry_s,
+                                                    "backend_wait_s": t1 - t0},
                               continuous=True)

@@ -10,7 +10,11 @@ from scenevggt.block_types import BlockResult
 
 
 class Pipeline(Protocol):
-    """Frames go in one at a time in time order; a result comes out whenever a block completes."""
+    """Frames go in one at a time in time order; a result comes out whenever a block completes.
+
+    Optional, looked up with getattr: `prefetch(frame)`, which a driver that reads ahead calls for each frame,
+    in push order, before pushing it (the pipeline may start on it), and `close()`, called once the run ends.
+    """
 
     def push(self, frame: Frame) -> BlockResult | None:
         """Feed one frame; returns the block's result when this frame completed a block."""

@@ -95,6 +95,19 @@ class SceneVGGTPipeline:
         """The trailing partial block is processed too (the authors' code drops it)."""
         return self._process_block() if self._block else None
 
+    def prefetch(self, frame: Frame) -> None:
+        """A frame that will be pushed next (drivers that read ahead announce each frame, in push order): a
+        backend that can starts on it now."""
+        announce = getattr(self.backend, "prefetch", None)
+        if announce is not None:
+            announce(frame)
+
+    def close(self) -> None:
+        """Stop the backend's worker threads (work on frames announced but never pushed is dropped)."""
+        close = getattr(self.backend, "close", None)
+        if close is not None:
+            close()
+
     # ------------------------------------------------------------------ one block
     def _process_block(self) -> BlockResult:
         block, self._block = self._block, []

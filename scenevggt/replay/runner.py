@@ -28,6 +28,7 @@ from typing import Any, Callable
 from data_schemas import topics as T
 from data_schemas.atomic import same_file
 from data_schemas.frames import FrameSource
+from data_schemas.read_ahead import ReadAhead
 from data_schemas.outputs import ObjectSceneEncoder, ViewerChannels, write_block_result
 from data_schemas.reader import McapFile
 from data_schemas.writer import McapWriter
@@ -230,10 +231,16 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     bar = _progress(len(source), options.progress)
     stop = _StopRequest()
 
+    # Unpaced, the frames are read a block ahead and announced to the pipeline, which starts tracking them
+    # while it maps and writes the block before (`read_ahead`); paced, each frame waits until it is due.
+    announce = getattr(pipeline, "prefetch", None)
+    frames_in = (ReadAhead(source, config.geometry.block_size, announce) if announce is not None and not pacer.active
+                 else source)
+
     def paced():
         """The source's frames, each when due, its input copied and its ground truth kept; a stop request
         ends the run between frames (before `finish`)."""
-        for frame in source:
+        for frame in frames_in:
             if stop.requested:
                 raise KeyboardInterrupt
             late = pacer.wait(frame.timestamp_ns)
@@ -271,6 +278,11 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
         writer.abort()
         raise
     finally:
+        if isinstance(frames_in, ReadAhead):
+            frames_in.close()
+        close = getattr(pipeline, "close", None)
+        if close is not None:
+            close()
         bar.close()
     out = staging
     if complete:
