@@ -11,6 +11,8 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterable, Protocol
 
+from data_schemas.read_ahead import ReadAhead
+
 
 class Drivable(Protocol):
     def push(self, frame: Any) -> Any: ...
@@ -37,3 +39,27 @@ def drive(pipeline: Drivable, frames: Iterable[Any], emit: Callable[[Any], None]
     if result is not None:
         emit(result)
     return count
+
+
+#: Frames read ahead when the pipeline does not say its block size: one default block.
+DEFAULT_READ_AHEAD = 10
+
+
+def read_ahead(pipeline: Any, frames: Iterable[Any], ahead: int | None = None) -> Iterable[Any]:
+    """`frames` read on a thread `ahead` frames in front (default: the pipeline's block), each announced to the
+    pipeline (`prefetch`) before it is pushed, so its backend can start on it; the frames themselves when the
+    pipeline takes no announcements. Close what this returns (a `ReadAhead`) when the run ends early."""
+    announce = getattr(pipeline, "prefetch", None)
+    if announce is None:
+        return frames
+    if ahead is None:
+        geometry = getattr(getattr(pipeline, "config", None), "geometry", None)
+        ahead = int(getattr(geometry, "block_size", DEFAULT_READ_AHEAD))
+    return ReadAhead(frames, ahead, announce)
+
+
+def close_pipeline(pipeline: Any) -> None:
+    """Stop the pipeline's worker threads, where it has any (`close` is optional in the protocol)."""
+    close = getattr(pipeline, "close", None)
+    if close is not None:
+        close()

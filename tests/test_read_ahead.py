@@ -92,3 +92,19 @@ def test_ahead_must_be_positive_and_iteration_happens_once():
     assert list(once) == [1, 2]
     with pytest.raises(RuntimeError, match="iterated once"):
         list(once)
+
+
+def test_drivers_read_ahead_only_for_a_pipeline_that_takes_announcements_a_block_in_front():
+    from types import SimpleNamespace
+
+    from recorders.run_loop import DEFAULT_READ_AHEAD, read_ahead
+
+    frames = [1, 2, 3]
+    assert read_ahead(SimpleNamespace(), frames) is frames  # no prefetch: the frames themselves
+    heard: list[int] = []
+    blocky = SimpleNamespace(prefetch=heard.append, config=SimpleNamespace(geometry=SimpleNamespace(block_size=7)))
+    ahead = read_ahead(blocky, frames)
+    assert isinstance(ahead, ReadAhead) and ahead._queue.maxsize == 7
+    assert list(ahead) == frames and heard == frames
+    plain = read_ahead(SimpleNamespace(prefetch=heard.append), frames)
+    assert isinstance(plain, ReadAhead) and plain._queue.maxsize == DEFAULT_READ_AHEAD

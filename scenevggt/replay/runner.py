@@ -33,7 +33,7 @@ from data_schemas.outputs import ObjectSceneEncoder, ViewerChannels, write_block
 from data_schemas.reader import McapFile
 from data_schemas.writer import McapWriter
 from recorders.pacing import Pacer
-from recorders.run_loop import drive
+from recorders.run_loop import close_pipeline, drive, read_ahead
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import InputError, OutputError
 from scenevggt.eval.alignment_export import groundtruth_fit
@@ -233,9 +233,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
 
     # Unpaced, the frames are read a block ahead and announced to the pipeline, which starts tracking them
     # while it maps and writes the block before (`read_ahead`); paced, each frame waits until it is due.
-    announce = getattr(pipeline, "prefetch", None)
-    frames_in = (ReadAhead(source, config.geometry.block_size, announce) if announce is not None and not pacer.active
-                 else source)
+    frames_in = source if pacer.active else read_ahead(pipeline, source, config.geometry.block_size)
 
     def paced():
         """The source's frames, each when due, its input copied and its ground truth kept; a stop request
@@ -280,9 +278,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     finally:
         if isinstance(frames_in, ReadAhead):
             frames_in.close()
-        close = getattr(pipeline, "close", None)
-        if close is not None:
-            close()
+        close_pipeline(pipeline)
         bar.close()
     out = staging
     if complete:
