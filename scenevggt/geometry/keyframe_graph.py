@@ -28,11 +28,11 @@ class GraphSettings:
     window: int = 240  # keyframes kept (poses, and images at 5 bytes a pixel); the oldest is the fixed reference
     loop_angle_deg: float = 20.0  # an earlier keyframe is a loop candidate within this viewing-direction angle
     loop_distance_m: float = 0.3  # ... and this distance between camera centres
-    # Registrations tried per new keyframe, nearest first. 3 rather than 2: tracker alone on TUM fr1/rpy from
-    # frames 0/4/9 and the realistic seeds 0/1/2, ATE 27.1/27.8/32.6 and 24.0/19.3/21.6 mm against 27.5/27.7/32.8
-    # and 24.2/20.0/22.5. 4 gave 26.9/27.2/32.2 and 23.9/19.9/21.6 but cost ~7 % of the replay's frame rate
-    # (fr1/rpy 52-55 s against 56-62 s), 3 about half of that; they run side by side on threads.
-    loop_candidates: int = 3
+    # Registrations tried per new keyframe, nearest first. More buy a little accuracy for frame rate: tracker alone
+    # on TUM fr1/rpy from frames 0/4/9 and the realistic seeds 0/1/2, 2 gave ATE 27.5/27.7/32.8 and 24.2/20.0/22.5
+    # mm, 3 gave 27.1/27.8/32.6 and 24.0/19.3/21.6, 4 gave 26.9/27.2/32.2 and 23.9/19.9/21.6; but the whole fr1/rpy
+    # replay took 52-55 s with 2 against 56-62 s with 4, and the frame-rate target (3x Open3D) is the nearer one.
+    loop_candidates: int = 2
     # The newest keyframe is already chained to the new one; the one before it is not, and its registration is a
     # second, independent measurement of the new link (1 instead of 2, tracker alone on TUM fr1/rpy from frames
     # 0/4/9 and the realistic seeds 0/1/2: ATE 27.5/27.7/32.8 and 24.2/20.0/22.5 mm against 27.6/32.5/32.8 and
