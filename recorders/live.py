@@ -29,7 +29,6 @@ from typing import Any, Callable, Iterator
 from data_schemas import topics as T
 from data_schemas.errors import ContractError
 from data_schemas.frames import FrameSource
-from data_schemas.read_ahead import ReadAhead
 from data_schemas.reader import McapFile
 
 from .calibration import Calibration, CalibrationFile
@@ -37,7 +36,7 @@ from .encoding import ColorCodec, encode_frame, to_frame
 from .frames import CapturedFrame
 from .recorder import (RecordOptions, RecordReport, SessionRecorder, StopSignals, capture_loop,
                        resolve_calibration)
-from .run_loop import close_pipeline, drive, read_ahead
+from .run_loop import announced, drive
 from .source import Source
 from .status import StatusLine
 
@@ -219,10 +218,5 @@ def replay_with_skips(session: str | os.PathLike, pipeline, write_result: WriteR
     """Feed the session's frames to the pipeline minus the ones the live run skipped; returns frames fed.
     With the same pipeline configuration this reproduces the live run's output."""
     skips = read_skip_list(session) if skipped_ns is None else set(skipped_ns)
-    frames = read_ahead(pipeline, (f for f in FrameSource(Path(session)) if f.timestamp_ns not in skips))
-    try:
+    with announced(pipeline, (f for f in FrameSource(Path(session)) if f.timestamp_ns not in skips)) as frames:
         return drive(pipeline, frames, write_result)
-    finally:
-        if isinstance(frames, ReadAhead):
-            frames.close()
-        close_pipeline(pipeline)

@@ -9,7 +9,8 @@ copying the input, keeping ground truth for scoring) happens in the `frames` ite
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterable, Protocol
+from contextlib import contextmanager
+from typing import Any, Callable, Iterable, Iterator, Protocol
 
 from data_schemas.read_ahead import ReadAhead
 
@@ -45,21 +46,22 @@ def drive(pipeline: Drivable, frames: Iterable[Any], emit: Callable[[Any], None]
 DEFAULT_READ_AHEAD = 10
 
 
-def read_ahead(pipeline: Any, frames: Iterable[Any], ahead: int | None = None) -> Iterable[Any]:
-    """`frames` read on a thread `ahead` frames in front (default: the pipeline's block), each announced to the
-    pipeline (`prefetch`) before it is pushed, so its backend can start on it; the frames themselves when the
-    pipeline takes no announcements. Close what this returns (a `ReadAhead`) when the run ends early."""
+@contextmanager
+def announced(pipeline: Any, frames: Iterable[Any], ahead: int | None = None) -> Iterator[Iterable[Any]]:
+    """`frames` read on a thread `ahead` frames in front (default: the pipeline's block; 0: not read ahead), each
+    announced to the pipeline (`prefetch`) before it is pushed, so its backend can start on it; the frames
+    themselves when the pipeline takes no announcements. On exit, however the run ends, the reader stops and the
+    pipeline's worker threads are closed (`close`; both methods are optional in the protocol)."""
     announce = getattr(pipeline, "prefetch", None)
-    if announce is None:
-        return frames
     if ahead is None:
         geometry = getattr(getattr(pipeline, "config", None), "geometry", None)
         ahead = int(getattr(geometry, "block_size", DEFAULT_READ_AHEAD))
-    return ReadAhead(frames, ahead, announce)
-
-
-def close_pipeline(pipeline: Any) -> None:
-    """Stop the pipeline's worker threads, where it has any (`close` is optional in the protocol)."""
-    close = getattr(pipeline, "close", None)
-    if close is not None:
-        close()
+    reader = ReadAhead(frames, ahead, announce) if announce is not None and ahead > 0 else None
+    try:
+        yield reader if reader is not None else frames
+    finally:
+        if reader is not None:
+            reader.close()
+        close = getattr(pipeline, "close", None)
+        if close is not None:
+            close()

@@ -14,8 +14,6 @@ from scenevggt.testing.toy_scene import ToyRoom, yawed_view
 K = CameraIntrinsics(160, 120, 136.0, 136.0, 79.5, 59.5)
 
 
-_yawed = yawed_view
-
 
 @pytest.fixture(scope="module")
 def room():
@@ -51,7 +49,7 @@ def test_a_loop_edge_pulls_the_drifted_keyframe_back(room):
     The cycle's error is shared by its three edges (two odometry links, one loop edge of similar weight),
     so C ends about a third of its drift away from the truth.
     """
-    truth = [_yawed(0.0), _yawed(14.0, 0.05), _yawed(3.0, 0.02)]
+    truth = [yawed_view(0.0), yawed_view(14.0, 0.05), yawed_view(3.0, 0.02)]
     drift = [(0.0, 0.0), (0.008, 0.4), (0.015, 0.8)]
     graph = KeyframeGraph(GraphSettings(skip_recent=1, window=10))
     images = [_image(room, T) for T in truth]
@@ -70,7 +68,7 @@ def test_a_loop_edge_pulls_the_drifted_keyframe_back(room):
 def test_no_loop_is_closed_against_an_unrelated_view(room):
     """A candidate whose registration fails (a view of another wall) adds no edge and moves nothing."""
     graph = KeyframeGraph(GraphSettings(skip_recent=1, window=10, loop_angle_deg=180.0, loop_distance_m=5.0))
-    poses = [_yawed(0.0), _yawed(14.0), _yawed(180.0)]
+    poses = [yawed_view(0.0), yawed_view(14.0), yawed_view(180.0)]
     for key, T in enumerate(poses):
         out = graph.add(key, _image(room, T), T, _register, tracked_from=key - 1 if key else None)
         assert np.array_equal(out, T)
@@ -78,14 +76,14 @@ def test_no_loop_is_closed_against_an_unrelated_view(room):
 
 
 def test_the_graph_holds_a_bounded_window(room):
-    image = _image(room, _yawed(0.0))
+    image = _image(room, yawed_view(0.0))
     graph = KeyframeGraph(GraphSettings(window=5, loop_angle_deg=0.001))
 
     def never(source, target, guess):
         raise AssertionError("no candidate is within 0.001 deg")
 
     for key in range(12):
-        graph.add(key, image, _yawed(0.2 * key, 0.002 * key), never, tracked_from=key - 1 if key else None)
+        graph.add(key, image, yawed_view(0.2 * key, 0.002 * key), never, tracked_from=key - 1 if key else None)
     assert [n.key for n in graph.nodes] == list(range(7, 12))
     assert graph.nbytes == 5 * 160 * 120 * 5  # uint8 colour + uint16 depth per pixel
     assert all(e.source >= 7 and e.target >= 7 for e in graph.edges) and len(graph.edges) == 4
@@ -93,7 +91,7 @@ def test_the_graph_holds_a_bounded_window(room):
 
 
 def test_a_stored_keyframe_gives_back_its_image(room):
-    rgb, depth = room.render(_yawed(5.0))
+    rgb, depth = room.render(yawed_view(5.0))
     depth = depth.astype(np.float32)
     depth[10:20, 10:20] = np.nan
     stored = StoredImage.of(wrap(rgb, depth, K))

@@ -17,8 +17,6 @@ from scenevggt.testing.toy_scene import ToyRoom, yawed_view
 K = CameraIntrinsics(160, 120, 136.0, 136.0, 79.5, 59.5)
 
 
-_view = yawed_view
-
 
 def _register(source, target, guess):
     out = register(source, target, guess)
@@ -27,7 +25,7 @@ def _register(source, target, guess):
 
 def test_side_by_side_registrations_equal_lone_ones_byte_for_byte():
     room = ToyRoom(K)
-    poses = [_view(0.0, 0.0), _view(4.0, 0.03), _view(-3.0, -0.02), _view(7.0, 0.05)]
+    poses = [yawed_view(0.0, 0.0), yawed_view(4.0, 0.03), yawed_view(-3.0, -0.02), yawed_view(7.0, 0.05)]
     images = []
     for T in poses:
         rgb, depth = room.render(T)

@@ -37,10 +37,12 @@ def test_the_reader_stays_at_most_ahead_items_in_front():
 
     reader = iter(ReadAhead(source(), 3))
     assert next(reader) == 0
-    time.sleep(0.3)  # the reader fills the queue and waits
+    deadline = time.monotonic() + 10.0
+    while len(read) < 5 and time.monotonic() < deadline:  # the reader fills the queue and then waits
+        time.sleep(0.01)
+    time.sleep(0.1)
     # consumed 1; queued 3; one more read and waiting to be queued
-    assert len(read) <= 1 + 3 + 1, read
-    assert len(read) >= 4  # it did read ahead
+    assert len(read) == 1 + 3 + 1, read
     assert list(reader) == list(range(1, 100))
 
 
@@ -94,17 +96,28 @@ def test_ahead_must_be_positive_and_iteration_happens_once():
         list(once)
 
 
-def test_drivers_read_ahead_only_for_a_pipeline_that_takes_announcements_a_block_in_front():
+def test_drivers_announce_only_to_a_pipeline_that_takes_it_a_block_in_front_and_close_it_however_they_end():
     from types import SimpleNamespace
 
-    from recorders.run_loop import DEFAULT_READ_AHEAD, read_ahead
+    from recorders.run_loop import DEFAULT_READ_AHEAD, announced
 
     frames = [1, 2, 3]
-    assert read_ahead(SimpleNamespace(), frames) is frames  # no prefetch: the frames themselves
+    closed: list[str] = []
+    with announced(SimpleNamespace(close=lambda: closed.append("plain")), frames) as got:
+        assert got is frames  # no prefetch: the frames themselves
+    assert closed == ["plain"]
     heard: list[int] = []
     blocky = SimpleNamespace(prefetch=heard.append, config=SimpleNamespace(geometry=SimpleNamespace(block_size=7)))
-    ahead = read_ahead(blocky, frames)
-    assert isinstance(ahead, ReadAhead) and ahead._queue.maxsize == 7
-    assert list(ahead) == frames and heard == frames
-    plain = read_ahead(SimpleNamespace(prefetch=heard.append), frames)
-    assert isinstance(plain, ReadAhead) and plain._queue.maxsize == DEFAULT_READ_AHEAD
+    with announced(blocky, frames) as got:
+        assert isinstance(got, ReadAhead) and got._queue.maxsize == 7
+        assert list(got) == frames and heard == frames
+    with announced(SimpleNamespace(prefetch=heard.append), frames) as got:
+        assert isinstance(got, ReadAhead) and got._queue.maxsize == DEFAULT_READ_AHEAD
+    with announced(SimpleNamespace(prefetch=heard.append), frames, 0) as got:
+        assert got is frames  # 0: not read ahead (paced replay)
+    stopping = SimpleNamespace(prefetch=heard.append, close=lambda: closed.append("stopped"))
+    with pytest.raises(KeyboardInterrupt):
+        with announced(stopping, range(1000)) as got:
+            next(iter(got))
+            raise KeyboardInterrupt
+    assert closed == ["plain", "stopped"] and not got._thread.is_alive()

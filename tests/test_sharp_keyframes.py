@@ -18,13 +18,11 @@ FRAME_NS = 33_333_333
 YAWS = [0.0, 0.0, 0.0, 4.0, 8.0, 12.0, 16.0, 16.0, 16.0, 16.0, 16.0]
 
 
-_yawed = yawed_view
-
 
 @pytest.fixture(scope="module")
 def views():
     room = ToyRoom(K)
-    return [room.render(_yawed(deg)) for deg in YAWS]
+    return [room.render(yawed_view(deg)) for deg in YAWS]
 
 
 def _run(views, sharp_speed: float) -> tuple[list[str], list[float]]:
@@ -83,4 +81,4 @@ def test_a_registration_far_off_the_motion_model_is_a_failure(teleport, max_jump
     if expected == "failed":  # the frame keeps the motion model's pose: at rest (poses are in the first camera)
         assert np.linalg.norm(result.T_world_camera[:3, 3]) < 1e-3
     else:  # the registration itself was right: it found the shifted camera
-        assert np.linalg.norm(result.T_world_camera[:3, 3] - (np.linalg.inv(_yawed(0.0)) @ _shifted(0.2))[:3, 3]) < 0.02
+        assert np.linalg.norm(result.T_world_camera[:3, 3] - (np.linalg.inv(yawed_view(0.0)) @ _shifted(0.2))[:3, 3]) < 0.02

@@ -14,8 +14,7 @@ import numpy as np
 from data_schemas import camera
 from data_schemas.records import ObjectState, SeatAnswer
 from data_schemas.timeline import GROUND_TRUTH_TOPICS, read_timeline
-from data_schemas.read_ahead import ReadAhead
-from recorders.run_loop import close_pipeline, drive, read_ahead
+from recorders.run_loop import announced, drive
 from scenevggt.eval.free_seat_rates import FreeSeatRates
 from scenevggt.eval.object_matching import IdLinks
 
@@ -255,12 +254,6 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
         diagnostics.append(dict(result.diagnostics))
 
     source = FrameSource(path)
-    ahead = read_ahead(pipeline, source)  # the backend tracks the next block meanwhile
-    frames = ahead
-    if progress:
-        from converters.progress import progress_iter
-
-        frames = progress_iter(ahead, len(source), "pipeline")  # draws on a terminal only
 
     def kept(frames):
         """Each frame, its ground truth kept until its block's result arrives."""
@@ -270,10 +263,10 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
                 depth_at_colour(frame), objects.get(frame.timestamp_ns, []), seats.get(frame.timestamp_ns, []))
             yield frame
 
-    try:
+    with announced(pipeline, source) as frames:  # the backend tracks the next block meanwhile
+        if progress:
+            from converters.progress import progress_iter
+
+            frames = progress_iter(frames, len(source), "pipeline")  # draws on a terminal only
         drive(pipeline, kept(frames), consume)
-    finally:
-        if isinstance(ahead, ReadAhead):
-            ahead.close()
-        close_pipeline(pipeline)
     return scorer.score(), diagnostics

@@ -28,12 +28,11 @@ from typing import Any, Callable
 from data_schemas import topics as T
 from data_schemas.atomic import same_file
 from data_schemas.frames import FrameSource
-from data_schemas.read_ahead import ReadAhead
 from data_schemas.outputs import ObjectSceneEncoder, ViewerChannels, write_block_result
 from data_schemas.reader import McapFile
 from data_schemas.writer import McapWriter
 from recorders.pacing import Pacer
-from recorders.run_loop import close_pipeline, drive, read_ahead
+from recorders.run_loop import announced, drive
 from scenevggt.config import PipelineConfig
 from scenevggt.errors import InputError, OutputError
 from scenevggt.eval.alignment_export import groundtruth_fit
@@ -231,11 +230,7 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     bar = _progress(len(source), options.progress)
     stop = _StopRequest()
 
-    # Unpaced, the frames are read a block ahead and announced to the pipeline, which starts tracking them
-    # while it maps and writes the block before (`read_ahead`); paced, each frame waits until it is due.
-    frames_in = source if pacer.active else read_ahead(pipeline, source, config.geometry.block_size)
-
-    def paced():
+    def paced(frames_in):
         """The source's frames, each when due, its input copied and its ground truth kept; a stop request
         ends the run between frames (before `finish`)."""
         for frame in frames_in:
@@ -259,8 +254,10 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
 
     try:
         try:
-            with stop:
-                drive(pipeline, paced(), emit, pushed=pushed)
+            # Unpaced, the frames are read a block ahead and announced to the pipeline, which starts tracking them
+            # while it maps and writes the block before; paced, each frame waits until it is due.
+            with stop, announced(pipeline, source, 0 if pacer.active else config.geometry.block_size) as frames_in:
+                drive(pipeline, paced(frames_in), emit, pushed=pushed)
             complete = True
         except KeyboardInterrupt:
             complete = False
@@ -276,9 +273,6 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
         writer.abort()
         raise
     finally:
-        if isinstance(frames_in, ReadAhead):
-            frames_in.close()
-        close_pipeline(pipeline)
         bar.close()
     out = staging
     if complete:
