@@ -81,6 +81,21 @@ def _check_channel_type(path: Path, topic: str, schema_name: str, message_encodi
                             f"expected {spec.encoding} {' or '.join(accepted)}")
 
 
+def color_readout_s(path: object, metadata: dict[str, str]) -> float:
+    """The recording's rolling-shutter readout (seconds; 0 when it does not say), checked."""
+    text = metadata.get(M.COLOR_READOUT_S)
+    if text is None or text == "":
+        return 0.0
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0 <= value <= M.MAX_READOUT_S:
+        raise ContractError(f"{path}: metadata {M.COLOR_READOUT_S}={text!r} is not a readout time in seconds "
+                            f"between 0 and {M.MAX_READOUT_S}")
+    return value
+
+
 class FrameSource:
     """Iterate the frames of a recording. `len()` is known after construction (first pass)."""
 
@@ -109,6 +124,7 @@ class FrameSource:
                 except ValueError:
                     pass
         self.depth_max_dt_ns = depth_max_dt_ns
+        self.color_readout_s = color_readout_s(self.path, self.metadata)
         self.gt_max_dt_ns = gt_max_dt_ns
         # What a consumer may want and this file does not have, said once instead of failing later.
         self.missing = [what for topic, what in ((T.DEPTH_IMAGE, f"depth ({T.DEPTH_IMAGE})"),
@@ -303,7 +319,7 @@ class FrameSource:
         instances = parts.get("instances")
         return Frame(index=index, timestamp_ns=c, rgb=rgb, intrinsics=intr, depth=depth, depth_intrinsics=depth_intr,
                      depth_timestamp_ns=self.depth_for.get(c) if depth is not None else None,
-                     depth_confidence=parts.get("confidence"), gt_T_world_camera=parts.get("gt"),
+                     color_readout_s=self.color_readout_s, depth_confidence=parts.get("confidence"), gt_T_world_camera=parts.get("gt"),
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None,
                      instance_scores=self._scores_at(c) if instances is not None else None)
 

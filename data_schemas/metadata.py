@@ -29,6 +29,10 @@ TIME_SOURCE = "time_source"  # TIME_SOURCE_RECORDED | TIME_SOURCE_SYNTHESISED
 TIME_SYNTHESIS = "time_synthesis"  # how synthesised stamps were made, e.g. "frame_index / 30 Hz from 0"
 ASSOCIATION_MAX_DT_S = "association_max_dt_s"  # colour-depth pairing tolerance the converter used
 UNPAIRED_COLOR = "unpaired_color"  # "kept" (colour-only frames) | "dropped"
+# The colour camera's rolling-shutter readout, first row to last, in seconds ("0": a global shutter). Absent:
+# not known, read as a global shutter. The rgbd backend undoes the shear it causes in fast turns.
+COLOR_READOUT_S = "color_readout_s"
+MAX_READOUT_S = 0.2  # a readout beyond this is not a camera's (milliseconds written as seconds, most likely)
 HAS_GROUNDTRUTH = "has_groundtruth"  # "true" | "false"
 HAS_IMU = "has_imu"  # "true" | "false"
 COLOR_FRAMES = "color_frames"
@@ -45,7 +49,7 @@ TIME_SOURCE_SYNTHESISED = "synthesised"
 REQUIRED_KEYS = (SOURCE_FORMAT, DATASET, SEQUENCE, CONVERTER, CONVERTER_VERSION, CONTRACT_VERSION, DEPTH_UNITS,
                  CAMERA_MODEL, TIME_SOURCE)
 KNOWN_KEYS = REQUIRED_KEYS + (SOURCE_NAME, DEPTH_ENCODING, DEPTH_INVALID, DEPTH_REGISTERED, DISTORTION_MODEL,
-                              TIME_SYNTHESIS, ASSOCIATION_MAX_DT_S, UNPAIRED_COLOR, HAS_GROUNDTRUTH, HAS_IMU,
+                              TIME_SYNTHESIS, ASSOCIATION_MAX_DT_S, UNPAIRED_COLOR, COLOR_READOUT_S, HAS_GROUNDTRUTH, HAS_IMU,
                               COLOR_FRAMES, DEPTH_FRAMES, PAIRED_FRAMES, NOTES)
 
 

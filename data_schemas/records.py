@@ -68,6 +68,7 @@ class Frame:
     # the segmenter's confidence (0..1) per instance id, when the recording carries it (None: it does not;
     # an id missing from the dict has no score either)
     instance_scores: dict[int, float] | None = None
+    color_readout_s: float = 0.0  # rolling-shutter readout of the colour camera, first row to last (0: global)
 
 
 @dataclass(frozen=True)

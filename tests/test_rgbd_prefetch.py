@@ -70,7 +70,7 @@ def test_failures_count_the_listed_frames_only_not_the_ones_tracked_ahead(frames
     backend = RGBDBackend(GeometryConfig())
     failing = {frames[9].timestamp_ns}
 
-    def scripted(rgb, depth, K, t_colour_ns, t_depth_ns=None):
+    def scripted(rgb, depth, K, t_colour_ns, t_depth_ns=None, readout_s=0.0):
         if t_colour_ns in failing:
             backend.tracker.failures += 1
             return TrackedFrame(np.eye(4), "failed", 0.0)

@@ -178,6 +178,14 @@ def test_motion_blur_length_follows_angular_velocity_times_exposure(scene):
     assert exp_slow < 1.5 and fit_slow < 1.5
 
 
+def test_the_readout_is_in_the_recording_only_with_the_sensor_model(tmp_path):
+    for sensor, expected in (("kinect", C.READOUT_S), ("ideal", 0.0)):
+        path = tmp_path / f"{sensor}.mcap"
+        generate_synthetic_mcap(path, SynthConfig(frames=2, width=64, height=48, sensor=sensor))
+        assert float(McapFile(path).metadata()["recording"][M.COLOR_READOUT_S]) == expected
+        assert [f.color_readout_s for f in FrameSource(path)] == [expected, expected]
+
+
 def test_rolling_shutter_shears_rows_by_angular_velocity_times_readout(scene):
     i = _fastest_frame(scene.path, KINECT.frames)
     v = scene.view(i)

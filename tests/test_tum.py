@@ -197,3 +197,24 @@ def test_accelerometer_becomes_the_imu_channel(fr1_frames, tmp_path, assert_vali
     assert f.metadata()["recording"][M.HAS_IMU] == "true"
     times = [m.log_time_ns for m in f.messages()]
     assert f.scan().file_order_backwards == 0 and times == sorted(times)
+
+
+def test_rolling_shutter_readout_is_recorded(fr1_frames, tmp_path, capsys):
+    from converters.tum.cameras import TUM_READOUT_S
+
+    def readout(*args: str) -> str:
+        out = tmp_path / f"r{len(list(tmp_path.iterdir()))}.mcap"
+        assert main(["convert", "tum", str(fr1_frames), "-o", str(out), *args]) == 0
+        value = McapFile(out).metadata()["recording"][M.COLOR_READOUT_S]
+        assert FrameSource(out).color_readout_s == float(value)
+        assert all(f.color_readout_s == float(value) for f in FrameSource(out))
+        return value
+
+    assert float(readout()) == TUM_READOUT_S  # a TUM camera set (fr1 from the name)
+    assert float(readout("--readout-ms", "0")) == 0.0  # a global shutter, said
+    assert float(readout("--readout-ms", "31.5")) == 0.0315
+    assert float(readout("--intrinsics", "525,525,319.5,239.5")) == 0.0  # a user's camera: not known
+    capsys.readouterr()
+    assert main(["convert", "tum", str(fr1_frames), "-o", str(tmp_path / "bad.mcap"), "--readout-ms", "900"]) != 0
+    assert "--readout-ms must be between 0 and 200" in capsys.readouterr().err
+    assert not (tmp_path / "bad.mcap").exists()

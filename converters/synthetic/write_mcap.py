@@ -31,6 +31,7 @@ from data_schemas.read_ahead import ReadAhead
 from data_schemas.writer import McapWriter
 
 from ..common import CONVERTER_VERSION, ConversionReport, progress_bar
+from .colour_camera import READOUT_S
 from .config import EPOCH_NS, SCENE_VERSION, SynthConfig
 from .generate import SynthFrame, iter_synthetic_frames
 from .script import Timeline
@@ -74,7 +75,8 @@ def recording_metadata(config: SynthConfig) -> dict[str, str]:
         M.TIME_SYNTHESIS: f"{EPOCH_NS} ns + frame_index / {config.fps} Hz, in whole microseconds"
                           + ("; depth 2-16 ms after its colour frame" if config.realistic_sensor else ""),
         M.HAS_GROUNDTRUTH: True, M.HAS_IMU: False, M.COLOR_FRAMES: colour, M.DEPTH_FRAMES: paired,
-        M.PAIRED_FRAMES: paired, M.UNPAIRED_COLOR: "dropped" if config.drop_unpaired else "kept", M.NOTES: notes,
+        M.PAIRED_FRAMES: paired, M.UNPAIRED_COLOR: "dropped" if config.drop_unpaired else "kept",
+        M.COLOR_READOUT_S: repr(READOUT_S) if config.realistic_sensor else "0", M.NOTES: notes,
     })
 
 

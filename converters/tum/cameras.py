@@ -26,6 +26,13 @@ COLOR_CAMERAS: dict[str, CameraIntrinsics] = {
 
 CAMERA_CHOICES = tuple(COLOR_CAMERAS)
 
+#: Rolling-shutter readout of the colour camera (first row to last, seconds) recorded for the TUM sets. The
+#: dataset does not publish it; it is estimated on fr1/rpy, the sequence with the fastest turns, as the readout
+#: that tracks best. Tracker alone, ATE SE3 mm started at frames 0/2/4/6/9 (mean): 0 ms 27.5/28.6/27.7/26.8/32.8
+#: (28.7), 20 ms 25.3/24.1/25.0/25.5/27.8 (25.5), 25 ms 26.6/26.6/27.1/25.7/26.3 (26.5); at 0/4/9: 33 ms
+#: 28.6/27.5/27.5, 15 ms 25.0/24.5/37.6, 10 ms 33.0/41.2/45.4 (runs this chaotic move by 1-2 mm on any change).
+TUM_READOUT_S = 0.020
+
 _FREIBURG = re.compile(r"(?:freiburg|fr)([123])(?![0-9])")
 
 

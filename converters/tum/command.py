@@ -10,7 +10,7 @@ HELP = "TUM RGB-D sequence folder (rgb.txt, depth.txt, groundtruth.txt, accelero
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from .cameras import CAMERA_CHOICES
+    from .cameras import CAMERA_CHOICES, TUM_READOUT_S
     from .convert import DEFAULT_MAX_DT_S, DEPTH_FACTOR
 
     parser.add_argument("src", metavar="SRC", help="sequence folder, e.g. rgbd_dataset_freiburg1_xyz")
@@ -31,6 +31,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--fps", type=float, default=None, metavar="N",
                         help="number the rgb.txt / depth.txt rows at N frames per second instead of reading their "
                              "first column (for folders that list per-frame intervals instead of times)")
+    parser.add_argument("--readout-ms", type=float, default=None, metavar="MS",
+                        help="the colour camera's rolling-shutter readout, first row to last, in milliseconds (0: a "
+                             f"global shutter; default: {TUM_READOUT_S * 1000:g} for the TUM cameras, 0 for --intrinsics / "
+                             f"--calibration)")
     parser.add_argument("--workers", type=int, default=None, help="threads for reading images (default: all cores)")
 
 
@@ -45,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     options = TumOptions(max_dt_s=args.max_dt, drop_unpaired=args.drop_unpaired, camera=args.camera,
                          verify=not args.no_verify, compression=args.compression, force=args.force,
                          workers=args.workers, depth_scale=args.depth_scale, intrinsics=args.intrinsics,
-                         calibration=args.calibration, fps=args.fps)
+                         calibration=args.calibration, fps=args.fps,
+                         readout_s=None if args.readout_ms is None else args.readout_ms / 1000)
     report = convert_tum(Path(args.src), Path(args.output), options,
                          announce=_announce)
     print(report.text())

@@ -27,6 +27,7 @@ from data_schemas.errors import InputError
 from ..common import CONVERTER_VERSION, ConversionReport
 from ..recording import ColorSource, DepthSource, PoseSample, RecordingPlan, write_recording
 from .depth_scale import TUM_DEPTH_SCALE, depth_scale_warning, median_raw_depth
+from .cameras import TUM_READOUT_S
 from .intrinsics import choose_intrinsics
 from .lists import ListEntry, numbers, read_list, read_poses, sequence_from_header
 
@@ -47,6 +48,9 @@ class TumOptions:
     intrinsics: str | None = None  # "fx,fy,cx,cy[,w,h]"
     calibration: Path | None = None  # OpenCV / ROS camera_info YAML
     fps: float | None = None  # number rgb.txt / depth.txt rows at this rate instead of reading their times
+    # the colour camera's rolling-shutter readout in seconds (0: global shutter); None: TUM_READOUT_S for the TUM
+    # intrinsics sets, 0 (not known) for a user's camera
+    readout_s: float | None = None
 
 
 @dataclass
@@ -140,6 +144,11 @@ def plan_tum(src: Path, options: TumOptions) -> TumSequence:
     if options.fps is not None:
         notes.append(f"times rebuilt from the row order at {options.fps:g} fps (--fps): rgb.txt / depth.txt "
                      f"first columns ignored")
+    readout_s = options.readout_s
+    if readout_s is None:
+        readout_s = TUM_READOUT_S if choice.camera_model.startswith("tum_") else 0.0
+    if not 0 <= readout_s <= M.MAX_READOUT_S:
+        raise InputError(f"{src}: --readout-ms must be between 0 and {M.MAX_READOUT_S * 1000:g} (got {readout_s * 1000:g})")
     metadata = M.recording_metadata(**{
         M.SOURCE_FORMAT: "tum_rgbd", M.DATASET: "TUM RGB-D", M.SEQUENCE: sequence,
         M.SOURCE_NAME: src.resolve().name, M.CONVERTER: "converters.tum", M.CONVERTER_VERSION: CONVERTER_VERSION,
@@ -148,7 +157,7 @@ def plan_tum(src: Path, options: TumOptions) -> TumSequence:
         M.TIME_SOURCE: M.TIME_SOURCE_RECORDED, M.ASSOCIATION_MAX_DT_S: repr(float(options.max_dt_s)),
         M.UNPAIRED_COLOR: "dropped" if options.drop_unpaired else "kept", M.HAS_GROUNDTRUTH: bool(poses),
         M.HAS_IMU: bool(samples), M.COLOR_FRAMES: len(colors), M.DEPTH_FRAMES: len(depths),
-        M.PAIRED_FRAMES: len(depths),
+        M.PAIRED_FRAMES: len(depths), M.COLOR_READOUT_S: repr(float(readout_s)),
     })
     convert = depth_to_metres if options.depth_scale == DEPTH_FACTOR else \
         functools.partial(depth_to_metres, scale=options.depth_scale)

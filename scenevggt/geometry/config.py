@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal, get_args
 
+from data_schemas.metadata import MAX_READOUT_S
 from scenevggt.choices import check_choices
 from scenevggt.errors import ConfigError
 
@@ -97,6 +98,18 @@ class GeometryConfig:
     # finest levels lose on 5 of the 6 runs (fr1/rpy 33.6/33.8/28.3 against 27.6/32.5/32.8, realistic 24.5/20.9/
     # 22.4 against 24.4/20.3/22.2 mm) for ~3 % of the frame time, so all levels stay the default.
     rgbd_realign_levels: int = 0
+    # The colour camera's rolling-shutter readout in seconds, whose shear is undone (rolling_shutter.py); None:
+    # the recording's (metadata color_readout_s, 0 where it does not say); 0: treat it as a global shutter.
+    # Tracker alone, realistic seeds 0/1/2 (25 ms readout): ATE 10.4/10.3/9.9 mm against 24.2/20.0/22.5 at 0.
+    rgbd_readout_s: float | None = None
+    # A frame whose shear under its own measured motion differs from the motion model's by more than this
+    # (pixels at the working width) is registered again on the finest pyramid level (0 = never), its depth
+    # re-timed with that motion too. It costs about a quarter of the frame rate (fr1/rpy: 9.95 against 13.4
+    # frames/s without rolling-shutter handling) and buys: realistic seed 0 ATE 10.4 mm against 14.2 mm with
+    # the motion model's shear alone (0); fr1/rpy 25.3 mm. Measured and dropped: 0.5 px (s0/s1 9.9/12.7 mm,
+    # 21 % fewer re-registrations); 1 iteration (one tracking failure on fr1/rpy); the coarse levels at half
+    # resolution then the finest (fr1/rpy 33-45 mm); keeping the first depth instead of re-timing it (30-45 mm).
+    rgbd_shutter_realign_px: float = 0.2
 
     # vggt backend
     vggt_resolution: int = 518  # model input width
@@ -132,6 +145,10 @@ class GeometryConfig:
             problems.append("rgbd_keyframe_interval must be >= 1")
         if self.rgbd_keyframe_angle_deg <= 0 or self.rgbd_keyframe_distance_m <= 0 or self.rgbd_edge_jump < 0:
             problems.append("rgbd_keyframe_angle_deg and rgbd_keyframe_distance_m must be > 0, rgbd_edge_jump >= 0")
+        if self.rgbd_readout_s is not None and not 0 <= self.rgbd_readout_s <= MAX_READOUT_S:
+            problems.append(f"rgbd_readout_s must be between 0 and {MAX_READOUT_S} s or unset (got {self.rgbd_readout_s})")
+        if self.rgbd_shutter_realign_px < 0:
+            problems.append(f"rgbd_shutter_realign_px must be >= 0 (got {self.rgbd_shutter_realign_px})")
         if self.rgbd_sharp_speed_deg_s < 0:
             problems.append(f"rgbd_sharp_speed_deg_s must be >= 0 (got {self.rgbd_sharp_speed_deg_s})")
         if problems:

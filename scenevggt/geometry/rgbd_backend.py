@@ -34,7 +34,8 @@ def tracker_settings(cfg: GeometryConfig) -> TrackerSettings:
                            keyframe_distance_m=cfg.rgbd_keyframe_distance_m,
                            keyframe_interval=cfg.rgbd_keyframe_interval, edge_jump=cfg.rgbd_edge_jump,
                            compensate_depth_time=cfg.rgbd_depth_time, sharp_speed_deg_s=cfg.rgbd_sharp_speed_deg_s,
-                           realign_levels=cfg.rgbd_realign_levels)
+                           realign_levels=cfg.rgbd_realign_levels,
+                           shutter_realign_px=cfg.rgbd_shutter_realign_px)
 
 
 @dataclass
@@ -95,7 +96,8 @@ class RGBDBackend:
     def _track(self, f: Frame, depth_job: Future) -> _Tracked:
         d, c, (rgb, small_depth, K), depth_s = depth_job.result()
         t0 = time.perf_counter()
-        result = self.tracker.track(rgb, small_depth, K, f.timestamp_ns, f.depth_timestamp_ns)
+        readout = f.color_readout_s if self.config.rgbd_readout_s is None else self.config.rgbd_readout_s
+        result = self.tracker.track(rgb, small_depth, K, f.timestamp_ns, f.depth_timestamp_ns, readout)
         return _Tracked(d, c, result.T_world_camera, result.status, f.depth is None, self.tracker.failures, depth_s,
                         time.perf_counter() - t0)
 

@@ -26,6 +26,7 @@ from .depth_timing import MIN_OFFSET_S, depth_at_colour_time
 from .keyframe_graph import GraphSettings, KeyframeGraph
 from .motion_model import Velocity
 from .rgbd_odometry import ITERATIONS, OdometryImage, register, register_colour_only, wrap
+from .rolling_shutter import global_shutter_colour, shear_px
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,13 @@ class TrackerSettings:
     max_jump_m: float = 0.15
     max_jump_deg: float = 10.0
     realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
+    # With a rolling shutter (`track`'s readout; `rolling_shutter`), the colour is resampled as a global shutter at
+    # the stamp would have seen it, so it matches the depth it is paired with. A frame whose shear under its own
+    # measured motion (from the previous frame to the first registration's pose) differs from the motion model's
+    # by more than `shutter_realign_px` pixels (0 = never) is registered again at the finest pyramid level, from
+    # the first pose, with its depth re-timed by that motion too: hand tremor turns the camera at 8-12 Hz, so the
+    # motion model's velocity, a frame old, is often the wrong sign.
+    shutter_realign_px: float = 0.2
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
@@ -93,6 +101,7 @@ class KeyframeTracker:
         self.keyframe_capture: Capture | None = None
         self.keyframe_time = 0
         self.keyframe_speed = 0.0  # deg/s the camera turned at when the keyframe was made
+        self.keyframe_arrival: Velocity | None = None  # the motion from the frame before the keyframe into it
         self.previous: tuple[OdometryImage | None, np.ndarray, int] | None = None  # image, pose, t_ns
         self.last_depth: tuple[OdometryImage, np.ndarray] | None = None
         self.velocity = Velocity.zero()
@@ -100,6 +109,8 @@ class KeyframeTracker:
         self.graph = KeyframeGraph(settings.graph)
         self.keyframe_serial = 0
         self._correction: np.ndarray | None = None  # set when the last keyframe's pose was corrected by the graph
+        self.readout_s = 0.0  # the colour camera's rolling-shutter readout, as the frames give it
+        self.shutter_realigns = 0  # frames registered again with their own measured motion
 
     def _guess(self, t_ns: int) -> np.ndarray:
         assert self.previous is not None
@@ -107,15 +118,27 @@ class KeyframeTracker:
         return T_prev @ self.velocity.motion_over((t_ns - t_prev) * 1e-9)
 
     def _image(self, rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics, t_colour_ns: int,
-               t_depth_ns: int, velocity: Velocity | None = None) -> OdometryImage:
+               t_depth_ns: int, velocity: Velocity | None = None,
+               shutter_velocity: Velocity | None = None) -> OdometryImage:
+        """The frame's colour and depth as if both were taken at the colour stamp with a global shutter:
+        depth moved with `velocity`, colour unsheared with `shutter_velocity` (default: the motion model)."""
+        velocity = velocity or self.velocity
+        outside = None
+        if self.readout_s > 0:
+            corrected = global_shutter_colour(rgb, K, (shutter_velocity or velocity).angular, self.readout_s)
+            rgb, outside = corrected.rgb, corrected.outside
         offset_s = (t_depth_ns - t_colour_ns) * 1e-9
         if self.s.compensate_depth_time and abs(offset_s) >= MIN_OFFSET_S:
-            depth = depth_at_colour_time(depth, K, (velocity or self.velocity).motion_over(offset_s))
-        return wrap(rgb, reject_depth_edges(depth, self.s.edge_jump), K)
+            depth = depth_at_colour_time(depth, K, velocity.motion_over(offset_s))
+        depth = reject_depth_edges(depth, self.s.edge_jump)
+        if outside is not None:  # no recorded colour there
+            depth = np.where(outside, np.float32(np.nan), depth)
+        return wrap(rgb, depth, K)
 
     def _lagged(self, t_colour_ns: int, t_depth_ns: int | None) -> bool:
-        return (self.s.compensate_depth_time and t_depth_ns is not None
-                and abs(t_depth_ns - t_colour_ns) * 1e-9 >= MIN_OFFSET_S)
+        """Whether the frame's image depends on the velocity (so its raw inputs are kept to redo it)."""
+        return self.readout_s > 0 or (self.s.compensate_depth_time and t_depth_ns is not None
+                                        and abs(t_depth_ns - t_colour_ns) * 1e-9 >= MIN_OFFSET_S)
 
     def _register(self, source: OdometryImage, target: OdometryImage, guess: np.ndarray,
                   levels: int = 0) -> tuple[np.ndarray | None, float]:
@@ -136,8 +159,10 @@ class KeyframeTracker:
                     and np.degrees(rotation_angle(jump[:3, :3])) <= self.s.max_jump_deg)
 
     def track(self, rgb: np.ndarray, depth: np.ndarray | None, K: CameraIntrinsics, t_colour_ns: int,
-              t_depth_ns: int | None = None) -> TrackedFrame:
-        """Pose at the colour instant. `rgb`/`depth` at the working resolution of K (depth NaN invalid)."""
+              t_depth_ns: int | None = None, readout_s: float = 0.0) -> TrackedFrame:
+        """Pose at the colour instant. `rgb`/`depth` at the working resolution of K (depth NaN invalid);
+        `readout_s`: the colour camera's rolling-shutter readout (0: a global shutter)."""
+        self.readout_s = readout_s
         image: OdometryImage | None
         if self.previous is None:
             if depth is None:
@@ -172,12 +197,16 @@ class KeyframeTracker:
         self.previous = (image, result.T_world_camera, t_colour_ns)
         if image is not None:
             self.last_depth = (image, result.T_world_camera)
+            if self.keyframe is not None and image is self.keyframe[0]:
+                self.keyframe_arrival = self.velocity if result.status == "keyframe" else None
         return result
 
     def _track_colour_only(self, rgb: np.ndarray, K: CameraIntrinsics, guess: np.ndarray) -> TrackedFrame:
         if self.last_depth is None:
             return TrackedFrame(guess, "colour_only", 0.0)
         image, T_source = self.last_depth
+        if self.readout_s > 0:
+            rgb = global_shutter_colour(rgb, K, self.velocity.angular, self.readout_s).rgb
         out = register_colour_only(image, rgb, K, np.linalg.inv(T_source) @ guess, self.s.iterations,
                                    self.s.depth_max, self.s.min_fitness)
         pose = T_source @ out.T_source_target
@@ -213,7 +242,11 @@ class KeyframeTracker:
         assert self.keyframe_capture is not None and self.keyframe is not None
         rgb, depth, K, t_colour_ns, t_depth_ns = self.keyframe_capture
         self.keyframe_capture = None
-        image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns, velocity)
+        # The shutter spans the keyframe's stamp: the motion into it and out of it, averaged.
+        arrival = self.keyframe_arrival
+        shutter = velocity if arrival is None else Velocity((arrival.angular + velocity.angular) / 2,
+                                                            (arrival.linear + velocity.linear) / 2)
+        image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns, velocity, shutter)
         if self.last_depth is not None and self.last_depth[0] is self.keyframe[0]:
             self.last_depth = (image, self.last_depth[1])
         self.keyframe = (image, self.keyframe[1])
@@ -226,13 +259,38 @@ class KeyframeTracker:
         dt = (t_ns - t_prev) * 1e-9
         return float(np.degrees(rotation_angle((np.linalg.inv(T_prev) @ pose)[:3, :3]))) / dt if dt > 0 else 0.0
 
+    def _align_unsheared(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
+                         capture: Capture) -> tuple[np.ndarray | None, float, OdometryImage]:
+        """Align against the keyframe; where the frame's own motion (from the previous frame to that pose)
+        shears the image differently from the motion model, unshear it with that motion and align again at the
+        finest level, from the first pose (the better-matched shear is kept only when that succeeds)."""
+        assert self.keyframe is not None and self.previous is not None
+        s = self.s
+        pose, fitness = self._align(self.keyframe, image, guess)
+        if pose is None:
+            return pose, fitness, image
+        _, T_prev, t_prev = self.previous
+        measured = Velocity.between(T_prev, pose, (t_ns - t_prev) * 1e-9)
+        if shear_px(image.intrinsics, measured.angular - self.velocity.angular, self.readout_s) <= s.shutter_realign_px:
+            return pose, fitness, image
+        self.shutter_realigns += 1
+        again = self._image(*capture, measured)  # the depth re-timed with it too
+        refined, refined_fitness = self._align(self.keyframe, again, pose, levels=1)
+        if refined is None:
+            return pose, fitness, image
+        return refined, refined_fitness, again
+
     def _track_rgbd(self, image: OdometryImage, guess: np.ndarray, t_ns: int,
                     capture: Capture | None = None) -> tuple[TrackedFrame, OdometryImage]:
         """The frame's pose and its image (re-timed when the keyframe was)."""
         s = self.s
         if self.keyframe is None:  # the sequence started with colour-only frames
             return TrackedFrame(self._new_keyframe(image, guess, t_ns, capture), "keyframe", 1.0), image
-        pose, fitness = self._align(self.keyframe, image, guess)
+        if self.reference_fitness is not None and capture is not None and self.readout_s > 0 \
+                and s.shutter_realign_px > 0:
+            pose, fitness, image = self._align_unsheared(image, guess, t_ns, capture)
+        else:
+            pose, fitness = self._align(self.keyframe, image, guess)
         if self.reference_fitness is None and pose is not None:
             if self.keyframe_capture is not None or capture is not None:
                 # Re-time both depths with the motion just measured from the keyframe, and align again.
