@@ -1,13 +1,14 @@
 """The rgbd backend against Open3D's dense RGB-D SLAM on a real TUM RGB-D sequence, in the same run.
 
-    python benchmarks/geometry_tum_real.py rgbd_dataset_freiburg1_rpy [--json FILE]
+    python benchmarks/geometry_tum_real.py rgbd_dataset_freiburg1_rpy [--json FILE] [--variant SETTINGS ...]
 
 Ours: the folder converted with the defaults (`scenevggt convert tum`), replayed with the defaults
 (`scenevggt replay`), timed end to end (decoding, tracking, map, writing). Open3D: the frame-to-model
 KinectFusion-style pipeline (`open3d.t.pipelines.slam`: point-to-plane ICP against a raycast of a TSDF
 voxel-block grid, the settings of Open3D's reconstruction example) on the same frames (colour frames with
 depth, from the converted file), timed over decoding + tracking + integration + raycasting. Ours is
-scored on its raw poses and on the CCMA-smoothed ones it publishes beside them. All are
+scored on its raw poses and on the CCMA-smoothed ones it publishes beside them; each `--variant` (config
+settings, as `--set` takes them, comma-separated) adds a row of ours replayed with them. All are
 evaluated by `scenevggt.eval` (evo's algorithms) against the sequence's ground truth. The machine may be
 shared: absolute frames/s are noisy, their ratio within one run is what counts.
 """
@@ -42,8 +43,8 @@ def metrics(estimate, reference) -> dict:
             "ate_rot_deg": se3.rotation_stats["rmse"]}
 
 
-def run_ours(recording: Path, work: Path) -> dict:
-    from scenevggt.config import PipelineConfig
+def run_ours(recording: Path, work: Path, sets: list[str] | None = None) -> dict:
+    from scenevggt.config import load_config
     from scenevggt.eval.trajectory_io import load_trajectory
     from scenevggt.replay.options import ReplayOptions
     from scenevggt.replay.runner import replay
@@ -52,8 +53,9 @@ def run_ours(recording: Path, work: Path) -> dict:
 
     out = work / "ours.mcap"
     options = ReplayOptions(force=True, progress=False)
+    config = load_config(None, sets=sets or [])
     t0 = time.perf_counter()
-    summary = replay(recording, out, PipelineConfig(), options)
+    summary = replay(recording, out, config, options)
     wall = time.perf_counter() - t0
     diags = [m.message for m in McapFile(out).messages([T.DIAGNOSTICS])]
     return {"trajectory": load_trajectory(out, "raw"), "smoothed": load_trajectory(out, "smoothed"),
@@ -107,6 +109,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("sequence", help="a TUM RGB-D folder (rgb.txt, depth.txt, groundtruth.txt)")
     parser.add_argument("--json", default=str(REPO / "benchmarks" / "results" / "geometry_tum_real.json"))
+    parser.add_argument("--variant", action="append", default=[], metavar="SECTION.KEY=VALUE[,...]",
+                        help="also run ours with these config settings, as one more row of the same run "
+                             "(e.g. geometry.rgbd_shutter_realign_px=0); repeatable")
     args = parser.parse_args()
     from scenevggt.eval.trajectory_io import load_trajectory
 
@@ -119,17 +124,23 @@ def main() -> int:
         ours = run_ours(recording, work)
         smoothed_poses = ours.pop("smoothed")
         smoothed = {**ours, "trajectory": smoothed_poses}
-        rows = {"ours (rgbd)": ours, "ours, CCMA-smoothed": smoothed, "Open3D dense SLAM": run_open3d(recording)}
+        rows = {"ours (rgbd)": ours, "ours, CCMA-smoothed": smoothed}
+        for variant in args.variant:
+            row = run_ours(recording, work, variant.split(","))
+            row.pop("smoothed")
+            rows[f"ours {variant}"] = row
+        rows["Open3D dense SLAM"] = run_open3d(recording)
     report = {"sequence": str(args.sequence), "machine": platform.processor() or platform.machine(),
               "cpus": os.cpu_count(), "rows": {}}
-    header = (f"{'method':<20} {'frames':>6} {'ATE SE3 m':>10} {'ATE Sim3 m':>10} {'scale':>7} {'RPE m':>8} "
+    width = max(20, *(len(name) for name in rows))
+    header = (f"{'method':<{width}} {'frames':>6} {'ATE SE3 m':>10} {'ATE Sim3 m':>10} {'scale':>7} {'RPE m':>8} "
               f"{'RPE deg':>8} {'ATE rot deg':>11} {'fails':>5} {'frames/s':>8}")
     print(header)
     for name, r in rows.items():
         m = metrics(r.pop("trajectory"), gt)
         r.update(m, fps=r["frames"] / r["wall_s"])
         report["rows"][name] = r
-        print(f"{name:<20} {r['frames']:>6} {m['ate_se3_m']:>10.4f} {m['ate_sim3_m']:>10.4f} {m['sim3_scale']:>7.3f} "
+        print(f"{name:<{width}} {r['frames']:>6} {m['ate_se3_m']:>10.4f} {m['ate_sim3_m']:>10.4f} {m['sim3_scale']:>7.3f} "
               f"{m['rpe_trans_m']:>8.4f} {m['rpe_rot_deg']:>8.3f} {m['ate_rot_deg']:>11.3f} {r['failures']:>5} "
               f"{r['fps']:>8.2f}")
     ratio = report["rows"]["ours (rgbd)"]["fps"] / report["rows"]["Open3D dense SLAM"]["fps"]

@@ -214,6 +214,8 @@ def test_rolling_shutter_readout_is_recorded(fr1_frames, tmp_path, capsys):
     assert float(readout("--readout-ms", "0")) == 0.0  # a global shutter, said
     assert float(readout("--readout-ms", "31.5")) == 0.0315
     assert float(readout("--intrinsics", "525,525,319.5,239.5")) == 0.0  # a user's camera: not known
+    assert float(readout("--camera", "ros")) == 0.0  # the ROS-default guess: not known either
+    assert float(readout("--camera", "fr2")) == TUM_READOUT_S
     capsys.readouterr()
     assert main(["convert", "tum", str(fr1_frames), "-o", str(tmp_path / "bad.mcap"), "--readout-ms", "900"]) != 0
     assert "--readout-ms must be between 0 and 200" in capsys.readouterr().err

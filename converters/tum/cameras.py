@@ -32,6 +32,7 @@ CAMERA_CHOICES = tuple(COLOR_CAMERAS)
 #: (28.7), 20 ms 25.3/24.1/25.0/25.5/27.8 (25.5), 25 ms 26.6/26.6/27.1/25.7/26.3 (26.5); at 0/4/9: 33 ms
 #: 28.6/27.5/27.5, 15 ms 25.0/24.5/37.6, 10 ms 33.0/41.2/45.4 (runs this chaotic move by 1-2 mm on any change).
 TUM_READOUT_S = 0.020
+TUM_KINECTS = ("fr1", "fr2", "fr3")  # the sets it is recorded for; a guessed camera ("ros") gets 0: not known
 
 _FREIBURG = re.compile(r"(?:freiburg|fr)([123])(?![0-9])")
 

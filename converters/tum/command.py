@@ -33,8 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "first column (for folders that list per-frame intervals instead of times)")
     parser.add_argument("--readout-ms", type=float, default=None, metavar="MS",
                         help="the colour camera's rolling-shutter readout, first row to last, in milliseconds (0: a "
-                             f"global shutter; default: {TUM_READOUT_S * 1000:g} for the TUM cameras, 0 for --intrinsics / "
-                             f"--calibration)")
+                             f"global shutter; default: {TUM_READOUT_S * 1000:g} for the TUM cameras fr1/fr2/fr3, 0 for "
+                             f"any other)")
     parser.add_argument("--workers", type=int, default=None, help="threads for reading images (default: all cores)")
 
 

@@ -27,7 +27,7 @@ from data_schemas.errors import InputError
 from ..common import CONVERTER_VERSION, ConversionReport
 from ..recording import ColorSource, DepthSource, PoseSample, RecordingPlan, write_recording
 from .depth_scale import TUM_DEPTH_SCALE, depth_scale_warning, median_raw_depth
-from .cameras import TUM_READOUT_S
+from .cameras import TUM_KINECTS, TUM_READOUT_S
 from .intrinsics import choose_intrinsics
 from .lists import ListEntry, numbers, read_list, read_poses, sequence_from_header
 
@@ -49,7 +49,7 @@ class TumOptions:
     calibration: Path | None = None  # OpenCV / ROS camera_info YAML
     fps: float | None = None  # number rgb.txt / depth.txt rows at this rate instead of reading their times
     # the colour camera's rolling-shutter readout in seconds (0: global shutter); None: TUM_READOUT_S for the TUM
-    # intrinsics sets, 0 (not known) for a user's camera
+    # Kinects (fr1/fr2/fr3), 0 (not known) for any other camera, the ROS-default guess included
     readout_s: float | None = None
 
 
@@ -146,7 +146,11 @@ def plan_tum(src: Path, options: TumOptions) -> TumSequence:
                      f"first columns ignored")
     readout_s = options.readout_s
     if readout_s is None:
-        readout_s = TUM_READOUT_S if choice.camera_model.startswith("tum_") else 0.0
+        tum_kinect = choice.camera_model in {f"tum_{c}" for c in TUM_KINECTS}
+        readout_s = TUM_READOUT_S if tum_kinect else 0.0
+        if tum_kinect:
+            announcements.append(f"rolling-shutter readout {TUM_READOUT_S * 1000:g} ms (TUM's Kinect, estimated on "
+                                 f"fr1/rpy; --readout-ms sets it)")
     if not 0 <= readout_s <= M.MAX_READOUT_S:
         raise InputError(f"{src}: --readout-ms must be between 0 and {M.MAX_READOUT_S * 1000:g} (got {readout_s * 1000:g})")
     metadata = M.recording_metadata(**{

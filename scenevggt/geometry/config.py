@@ -104,9 +104,11 @@ class GeometryConfig:
     rgbd_readout_s: float | None = None
     # A frame whose shear under its own measured motion differs from the motion model's by more than this
     # (pixels at the working width) is registered again on the finest pyramid level (0 = never), its depth
-    # re-timed with that motion too. It costs about a quarter of the frame rate (fr1/rpy: 9.95 against 13.4
-    # frames/s without rolling-shutter handling) and buys: realistic seed 0 ATE 10.4 mm against 14.2 mm with
-    # the motion model's shear alone (0); fr1/rpy 25.3 mm. Measured and dropped: 0.5 px (s0/s1 9.9/12.7 mm,
+    # re-timed with that motion too. In one benchmark run on fr1/rpy (geometry_tum_real.py --variant): ATE
+    # 25.3 mm at 9.89 frames/s; the motion model's shear alone (0) 30.4 mm at 12.17; no rolling-shutter
+    # handling (rgbd_readout_s=0) 27.5 mm at 12.20. Realistic seed 0: 10.4 mm against 14.2 mm with the motion
+    # model's shear alone. About half the fr1/rpy gain is the re-timing: the same re-registration with a
+    # negligible 0.1 ms readout gives 27.1/25.5 mm from frames 0/4. Measured and dropped: 0.5 px (s0/s1 9.9/12.7 mm,
     # 21 % fewer re-registrations); 1 iteration (one tracking failure on fr1/rpy); the coarse levels at half
     # resolution then the finest (fr1/rpy 33-45 mm); keeping the first depth instead of re-timing it (30-45 mm).
     rgbd_shutter_realign_px: float = 0.2
