@@ -9,7 +9,9 @@ are about 2-3x that.
 
 from __future__ import annotations
 
+import os
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,9 +19,14 @@ import pytest
 from data_schemas import topics as T
 from data_schemas.reader import McapFile
 from scenevggt.cli import main
+from scenevggt.diff import diff_files
+from scenevggt.diff.compare import Tolerances
 from scenevggt.eval.evaluate import EvalOptions, evaluate
 
 DROPPED = (30, 31, 89)  # depth.txt rows taken out: two in a row, and the very last frame's
+# The replay's output, recorded: rewrite it after an intended change with
+#   SCENEVGGT_UPDATE_GOLDEN=1 python -m pytest tests/test_geometry_tum_real.py
+GOLDEN = Path(__file__).parent / "regression" / "golden" / "tum-fr1-rpy-first90.mcap"
 
 
 @pytest.fixture(scope="module")
@@ -60,3 +67,17 @@ def test_ate_on_real_kinect_data(rpy):
     assert report["ate_rmse"] < 0.09, report["ate_rmse"]
     assert report["rpe_rot_rmse_deg"] < 1.5, report["rpe_rot_rmse_deg"]
     assert np.isfinite(report["ate_rot_rmse_deg"])
+
+
+def test_replay_of_real_data_matches_its_recorded_golden(rpy, tmp_path):
+    """Every change that moves a pose, the map or a diagnostic-free channel on the real sequence shows here."""
+    rec, out, _ = rpy
+    if os.environ.get("SCENEVGGT_UPDATE_GOLDEN"):
+        shutil.copyfile(out, GOLDEN)
+    tolerances = Tolerances(trans_m=1e-5, rot_deg=1e-3)
+    report = diff_files(GOLDEN, out, tolerances)
+    assert report.ok, report.to_dict()
+    # ... and it would catch a changed pipeline: the same recording without rolling-shutter handling
+    changed = tmp_path / "changed.mcap"
+    assert main(["replay", str(rec), "-o", str(changed), "--no-progress", "--set", "geometry.rgbd_readout_s=0"]) == 0
+    assert not diff_files(GOLDEN, changed, tolerances).ok
