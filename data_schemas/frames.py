@@ -319,7 +319,8 @@ class FrameSource:
         instances = parts.get("instances")
         return Frame(index=index, timestamp_ns=c, rgb=rgb, intrinsics=intr, depth=depth, depth_intrinsics=depth_intr,
                      depth_timestamp_ns=self.depth_for.get(c) if depth is not None else None,
-                     color_readout_s=self.color_readout_s, depth_confidence=parts.get("confidence"), gt_T_world_camera=parts.get("gt"),
+                     color_readout_s=self.color_readout_s, depth_confidence=parts.get("confidence"),
+                     gt_T_world_camera=parts.get("gt"),
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None,
                      instance_scores=self._scores_at(c) if instances is not None else None)
 

@@ -795,13 +795,11 @@ def test_mismatched_weights_message_is_short(tmp_path):
 
 
 def test_a_readout_that_is_not_a_time_is_refused_naming_the_file(tmp_path):
-    from converters.synthetic import SynthConfig, generate_synthetic_mcap
     from data_schemas import metadata as M
     from data_schemas.errors import ContractError
     from data_schemas.frames import color_readout_s
 
-    path = tmp_path / "ok.mcap"
-    generate_synthetic_mcap(path, SynthConfig(frames=1, width=32, height=24))
+    path = tmp_path / "ok.mcap"  # only named in the message
     assert color_readout_s(path, {}) == 0.0 and color_readout_s(path, {M.COLOR_READOUT_S: "0.03"}) == 0.03
     for bad in ("25", "fast", "-0.01", "nan"):
         with pytest.raises(ContractError, match=rf"ok.mcap: metadata {M.COLOR_READOUT_S}='{bad}' is not a readout"):

@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 
 from data_schemas.records import CameraIntrinsics
-from scenevggt.geometry.rolling_shutter import global_shutter_colour, row_time_s, shear_px, source_pixels
+from converters.synthetic.colour_camera import READOUT_S as READOUT
+from converters.synthetic.colour_camera import row_times_s
+from scenevggt.geometry.rolling_shutter import global_shutter_colour, shear_px, source_pixels
 
 K = CameraIntrinsics(320, 240, 262.0, 262.0, 159.5, 119.5)
-READOUT = 0.025
 
 
 def _texture(seed: int = 3) -> np.ndarray:
@@ -22,13 +23,15 @@ def _texture(seed: int = 3) -> np.ndarray:
 
 def _rolling_shutter_view(image: np.ndarray, omega: np.ndarray) -> np.ndarray:
     """What a rolling-shutter camera turning at omega records of a scene at infinity whose global-shutter image
-    at the stamp is `image`: row v sees it from the camera turned by exp(omega * tau(v)) (exact rotation)."""
+    at the stamp is `image`: row v sees it from the camera turned by exp(omega * tau(v)) (exact rotation), with
+    the row times of the synthetic scene's rolling shutter."""
     from scipy.spatial.transform import Rotation
 
     out = np.zeros_like(image)
+    times = row_times_s(K.height)
     u = np.arange(K.width, dtype=np.float64)
     for v in range(K.height):
-        R = Rotation.from_rotvec(omega * row_time_s(np.float64(v), K.height, READOUT)).as_matrix()
+        R = Rotation.from_rotvec(omega * times[v]).as_matrix()
         rays = np.stack([(u - K.cx) / K.fx, np.full_like(u, (v - K.cy) / K.fy), np.ones_like(u)], axis=1)
         seen = rays @ R.T  # the ray in the camera at the stamp
         mu = (K.fx * seen[:, 0] / seen[:, 2] + K.cx).astype(np.float32)[None, :]

@@ -9,11 +9,10 @@ from data_schemas.records import CameraIntrinsics, Frame
 from data_schemas.transforms import rotation_angle
 from scenevggt.geometry.config import GeometryConfig
 from scenevggt.geometry.rgbd_backend import RGBDBackend
-from scenevggt.geometry.rolling_shutter import row_time_s
+from converters.synthetic.colour_camera import READOUT_S, row_times_s
 from scenevggt.testing.toy_scene import ToyRoom, look_at
 
 FPS = 30
-READOUT_S = 0.025
 FRAMES = 10
 BANDS = 16  # rows rendered from one pose: 1.6 ms of readout each, well under a pixel of shear per band
 K = CameraIntrinsics(320, 240, 272.0, 272.0, 159.5, 119.5)
@@ -34,8 +33,9 @@ def rolling_shutter_render(room: ToyRoom, t: float) -> tuple[np.ndarray, np.ndar
     rgb, depth = room.render(wobbling_pose(t))
     out = rgb.copy()
     edges = np.linspace(0, K.height, BANDS + 1).astype(int)
+    times = row_times_s(K.height)  # the synthetic scene's rolling shutter: the same convention
     for lo, hi in zip(edges[:-1], edges[1:]):
-        tau = float(row_time_s(np.float64((lo + hi - 1) / 2), K.height, READOUT_S))
+        tau = float(times[(lo + hi - 1) // 2])
         out[lo:hi] = room.render(wobbling_pose(t + tau))[0][lo:hi]
     return out, depth
 

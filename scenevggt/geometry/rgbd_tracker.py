@@ -110,7 +110,6 @@ class KeyframeTracker:
         self.keyframe_serial = 0
         self._correction: np.ndarray | None = None  # set when the last keyframe's pose was corrected by the graph
         self.readout_s = 0.0  # the colour camera's rolling-shutter readout, as the frames give it
-        self.shutter_realigns = 0  # frames registered again with their own measured motion
 
     def _guess(self, t_ns: int) -> np.ndarray:
         assert self.previous is not None
@@ -135,7 +134,7 @@ class KeyframeTracker:
             depth = np.where(outside, np.float32(np.nan), depth)
         return wrap(rgb, depth, K)
 
-    def _lagged(self, t_colour_ns: int, t_depth_ns: int | None) -> bool:
+    def _needs_motion(self, t_colour_ns: int, t_depth_ns: int | None) -> bool:
         """Whether the frame's image depends on the velocity (so its raw inputs are kept to redo it)."""
         return self.readout_s > 0 or (self.s.compensate_depth_time and t_depth_ns is not None
                                         and abs(t_depth_ns - t_colour_ns) * 1e-9 >= MIN_OFFSET_S)
@@ -172,7 +171,7 @@ class KeyframeTracker:
             t_depth_ns = t_depth_ns if t_depth_ns is not None else t_colour_ns
             image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
             self._new_keyframe(image, np.eye(4), t_colour_ns,
-                               (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None)
+                               (rgb, depth, K, t_colour_ns, t_depth_ns) if self._needs_motion(t_colour_ns, t_depth_ns) else None)
             self.last_depth = (image, np.eye(4))
             self.previous = (image, np.eye(4), t_colour_ns)
             return TrackedFrame(np.eye(4), "first", 1.0)
@@ -183,7 +182,7 @@ class KeyframeTracker:
         else:
             t_depth_ns = t_depth_ns if t_depth_ns is not None else t_colour_ns
             image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
-            capture = (rgb, depth, K, t_colour_ns, t_depth_ns) if self._lagged(t_colour_ns, t_depth_ns) else None
+            capture = (rgb, depth, K, t_colour_ns, t_depth_ns) if self._needs_motion(t_colour_ns, t_depth_ns) else None
             result, image = self._track_rgbd(image, guess, t_colour_ns, capture)
         assert self.previous is not None
         _, T_prev, t_prev = self.previous
@@ -273,7 +272,6 @@ class KeyframeTracker:
         measured = Velocity.between(T_prev, pose, (t_ns - t_prev) * 1e-9)
         if shear_px(image.intrinsics, measured.angular - self.velocity.angular, self.readout_s) <= s.shutter_realign_px:
             return pose, fitness, image
-        self.shutter_realigns += 1
         again = self._image(*capture, measured)  # the depth re-timed with it too
         refined, refined_fitness = self._align(self.keyframe, again, pose, levels=1)
         if refined is None:

@@ -33,11 +33,6 @@ class ShutterCorrection:
     outside: np.ndarray | None  # bool [H,W]: no recorded pixel (None: every pixel has one)
 
 
-def row_time_s(v: np.ndarray, height: int, readout_s: float) -> np.ndarray:
-    """Exposure time of (fractional) row v relative to the frame stamp."""
-    return (v / max(1, height - 1) - 0.5) * readout_s
-
-
 def shear_px(intrinsics: CameraIntrinsics, angular_velocity: np.ndarray, readout_s: float) -> float:
     """How far the top row moves against the middle row during half the readout (pixels)."""
     return float(max(intrinsics.fx, intrinsics.fy) * np.linalg.norm(angular_velocity) * readout_s / 2)
