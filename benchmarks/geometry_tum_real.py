@@ -77,7 +77,7 @@ def run_open3d(recording: Path) -> dict:
     model = input_frame = raycast = None
     stamps, poses, lost = [], [], 0
     t0 = time.perf_counter()
-    for f in FrameSource(recording, load_instances=False):
+    for f in FrameSource(recording, load_instances=False, undistort=True):  # the frames our replay sees
         if f.depth is None:
             continue  # the baseline needs depth for every frame it tracks
         depth = o3d.t.geometry.Image(o3c.Tensor(np.nan_to_num(np.asarray(f.depth, np.float32), nan=0.0)))

@@ -25,6 +25,7 @@ from .json_messages import decode_instance_classes, decode_instance_scores
 from .messages import (decode_calibration, decode_confidence, decode_depth, decode_instance_image, decode_pose)
 from .reader import DecodedMessage, McapFile
 from .records import CameraIntrinsics, Frame
+from .undistort import undistort_frame
 
 DEFAULT_DEPTH_MAX_DT_NS = 20_000_000
 DEFAULT_GT_MAX_DT_NS = 10_000_000
@@ -97,12 +98,18 @@ def color_readout_s(path: object, metadata: dict[str, str]) -> float:
 
 
 class FrameSource:
-    """Iterate the frames of a recording. `len()` is known after construction (first pass)."""
+    """Iterate the frames of a recording. `len()` is known after construction (first pass).
+
+    `undistort`: frames as a pinhole camera sees them (`undistort`), what the pipeline projects with; off, the
+    recorded images as they are.
+    """
 
     def __init__(self, path: str | os.PathLike, *, depth_max_dt_ns: int | None = None,
                  gt_max_dt_ns: int = DEFAULT_GT_MAX_DT_NS, start_ns: int | None = None, end_ns: int | None = None,
-                 every: int = 1, load_depth: bool = True, load_instances: bool = True) -> None:
+                 every: int = 1, load_depth: bool = True, load_instances: bool = True,
+                 undistort: bool = False) -> None:
         self.file = McapFile(path)
+        self._undistort = undistort
         self.path = self.file.path
         available = self.file.topics()
         if T.COLOR_IMAGE not in available:
@@ -317,12 +324,18 @@ class FrameSource:
             if (depth.shape[1], depth.shape[0]) != (depth_intr.width, depth_intr.height):
                 depth_intr = depth_intr.scaled(depth.shape[1], depth.shape[0])
         instances = parts.get("instances")
-        return Frame(index=index, timestamp_ns=c, rgb=rgb, intrinsics=intr, depth=depth, depth_intrinsics=depth_intr,
+        frame = Frame(index=index, timestamp_ns=c, rgb=rgb, intrinsics=intr, depth=depth, depth_intrinsics=depth_intr,
                      depth_timestamp_ns=self.depth_for.get(c) if depth is not None else None,
                      color_readout_s=self.color_readout_s, depth_confidence=parts.get("confidence"),
                      gt_T_world_camera=parts.get("gt"),
                      instance_ids=instances, instance_classes=self._classes_at(c) if instances is not None else None,
                      instance_scores=self._scores_at(c) if instances is not None else None)
+        if not self._undistort:
+            return frame
+        try:
+            return undistort_frame(frame)
+        except ValueError as exc:
+            raise ContractError(f"{self.path}: frame at t={c} ns: {exc}") from None
 
     def _resolve(self, c: int, parts: dict, key: str) -> None:
         """The decoded image in place of its future; a decoder's error names the file and the message."""

@@ -144,7 +144,7 @@ def test_calibration_is_fr1(converted):
     assert intr.distortion == (0.2624, -0.9531, -0.0054, 0.0026, 1.1633) and intr.distortion_model == "plumb_bob"
     assert (intr.width, intr.height) == (640, 480) and cal.message.frame_id == T.CAMERA_FRAME
     [dcal] = list(f.messages([T.DEPTH_CALIBRATION]))
-    assert decode_calibration(dcal.message).fx == 525.0
+    assert decode_calibration(dcal.message) == intr  # registered 1:1: the colour camera, distortion included
 
 
 def test_frame_source_reads_converted_frames(converted, fixtures_dir):

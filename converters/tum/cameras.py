@@ -1,8 +1,12 @@
 """Calibrated TUM RGB-D cameras (640x480), from the dataset's calibration page.
 
 Colour: per-Kinect calibration with plumb_bob distortion (k1 k2 p1 p2 k3); fr3's images are already
-undistorted. Depth: the tgz depth images are pre-registered to the colour image with the ROS default
-intrinsics, which TUM recommends for back-projecting them.
+undistorted. Depth: the tgz depth images are registered to the colour image pixel for pixel (OpenNI's
+registration: TUM documents a 1:1 correspondence), so they carry the colour camera's intrinsics, distortion
+included. Measured on fr1/rpy (`tests/test_tum_depth_registration.py`): depth edges fall on colour edges to
+within 4 px when paired 1:1, and 16 px off when the depth is instead resampled from the ROS default
+intrinsics (525, 319.5, 239.5) to the colour camera's, as TUM's advice for point clouds from depth alone
+would suggest.
 """
 
 from __future__ import annotations

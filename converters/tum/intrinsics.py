@@ -2,7 +2,8 @@
 
 Order: `--calibration FILE` (OpenCV / ROS YAML, read as `record` reads it), then `--intrinsics
 fx,fy,cx,cy[,w,h]`, then `--camera`, then the fr1/fr2/fr3 named by the sequence, then the ROS default.
-A user-given camera's depth is taken as registered to its colour image (same intrinsics), as in TUM's tgz.
+The depth gets the colour camera's intrinsics, distortion included: TUM's depth images are registered to the
+colour image pixel for pixel (OpenNI's registration), and so is a user-given camera's depth.
 """
 
 from __future__ import annotations
@@ -68,18 +69,17 @@ def choose_intrinsics(*, calibration: Path | None, intrinsics: str | None, camer
         raise InputError(f"{' and '.join(given)} both choose the intrinsics: give only one")
     if calibration is not None:
         intr = _from_calibration(Path(calibration))
-        undistorted = CameraIntrinsics(intr.width, intr.height, intr.fx, intr.fy, intr.cx, intr.cy)
-        return IntrinsicsChoice(intr, undistorted, "calibration_file", f"from the calibration file {calibration}")
+        return IntrinsicsChoice(intr, intr, "calibration_file", f"from the calibration file {calibration}")
     if intrinsics is not None:
         intr = parse_intrinsics_spec(intrinsics)
         return IntrinsicsChoice(intr, intr, "user_intrinsics", "from --intrinsics")
     if camera is not None:
-        return IntrinsicsChoice(COLOR_CAMERAS[camera], ROS_DEFAULT, f"tum_{camera}",
+        return IntrinsicsChoice(COLOR_CAMERAS[camera], COLOR_CAMERAS[camera], f"tum_{camera}",
                                 f"TUM {camera} calibration, chosen with --camera")
     named = camera_from_name(*names)
     shown = next((n for n in names if n), "")
     if named is not None:
-        return IntrinsicsChoice(COLOR_CAMERAS[named], ROS_DEFAULT, f"tum_{named}",
+        return IntrinsicsChoice(COLOR_CAMERAS[named], COLOR_CAMERAS[named], f"tum_{named}",
                                 f"TUM {named} calibration, because the name {shown!r} says {named}; if this is "
                                 f"another camera pass --intrinsics fx,fy,cx,cy or --calibration FILE")
     return IntrinsicsChoice(ROS_DEFAULT, ROS_DEFAULT, "tum_ros",

@@ -49,7 +49,7 @@ def _cloud(points: np.ndarray):
 
 def gt_cloud_from_recording(path: str | os.PathLike, *, stride: int = 2, gt_voxel_m: float = 0.01,
                             max_depth_m: float = MAX_DEPTH_M) -> np.ndarray:
-    source = FrameSource(path, load_instances=False)
+    source = FrameSource(path, load_instances=False, undistort=True)
     pieces, total = [], 0
     for frame in source:
         if frame.depth is None or frame.gt_T_world_camera is None:

@@ -253,7 +253,7 @@ def score_pipeline_on_recording(path, pipeline, progress: bool = False) -> tuple
         scorer.add_block(out, [pending.pop(t) for t in ts])
         diagnostics.append(dict(result.diagnostics))
 
-    source = FrameSource(path)
+    source = FrameSource(path, undistort=True)
 
     def kept(frames):
         """Each frame, its ground truth kept until its block's result arrives."""

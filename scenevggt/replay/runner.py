@@ -99,7 +99,7 @@ def open_source(input_path: Path, options: ReplayOptions) -> FrameSource:
         if options.end is not None:
             end_ns = options.end.resolve(first) - 1  # [start, end): FrameSource's end bound is inclusive
     source = FrameSource(input_path, start_ns=start_ns, end_ns=end_ns, every=options.every,
-                         load_depth=options.load_depth, load_instances=options.load_instances)
+                         load_depth=options.load_depth, load_instances=options.load_instances, undistort=True)
     if len(source) == 0:
         raise InputError(f"{input_path}: no colour frames in the selected range")
     return source
