@@ -35,6 +35,8 @@ CAMERA_CHOICES = tuple(COLOR_CAMERAS)
 #: that tracks best. Tracker alone, ATE SE3 mm started at frames 0/2/4/6/9 (mean): 0 ms 27.5/28.6/27.7/26.8/32.8
 #: (28.7), 20 ms 25.3/24.1/25.0/25.5/27.8 (25.5), 25 ms 26.6/26.6/27.1/25.7/26.3 (26.5); at 0/4/9: 33 ms
 #: 28.6/27.5/27.5, 15 ms 25.0/24.5/37.6, 10 ms 33.0/41.2/45.4 (runs this chaotic move by 1-2 mm on any change).
+#: Re-checked once depth was registered 1:1 and the frames undistorted: 20 ms 28.1/23.5/25.6/26.0 from frames
+#: 0/2/4/9, 25 ms 23.9 (0), 28.6 (4), 59.2 (9), 30 ms 29.7 (0), 28.7 (4): 20 ms stays.
 TUM_READOUT_S = 0.020
 TUM_KINECTS = ("fr1", "fr2", "fr3")  # the sets it is recorded for; a guessed camera ("ros") gets 0: not known
 
