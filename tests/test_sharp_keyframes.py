@@ -82,3 +82,41 @@ def test_a_registration_far_off_the_motion_model_is_a_failure(teleport, max_jump
         assert np.linalg.norm(result.T_world_camera[:3, 3]) < 1e-3
     else:  # the registration itself was right: it found the shifted camera
         assert np.linalg.norm(result.T_world_camera[:3, 3] - (np.linalg.inv(yawed_view(0.0)) @ _shifted(0.2))[:3, 3]) < 0.02
+
+
+@pytest.mark.parametrize("max_jump_m, expected", [(None, "failed"), (0.15, "tracked")])
+def test_the_default_gate_refuses_an_8_cm_jump(max_jump_m, expected):
+    """8 cm in one 30 Hz frame needs ~150 m/s^2: the default gate (6 cm) calls it failed; 15 cm let such jumps
+    through on TUM fr1/rpy (a weak registration 80 mm off the truth, kept for ten frames)."""
+    room = ToyRoom(K)
+    views = [room.render(_shifted(x)) for x in (0.0, 0.0, 0.0, 0.08)]
+    settings = TrackerSettings() if max_jump_m is None else TrackerSettings(max_jump_m=max_jump_m)
+    tracker = KeyframeTracker(settings)
+    for i, (rgb, depth) in enumerate(views):
+        result = tracker.track(rgb, depth.astype(np.float32), K, i * FRAME_NS)
+    tracker.close()
+    assert result.status == expected
+
+
+def test_a_weak_frame_after_a_colour_only_one_is_retried_against_the_last_depth_frame():
+    """The keyframe is 16 deg behind and the frame before has no depth: the retry goes to the last frame that had
+    depth (8 deg behind), whose registration overlaps more, and that is the one kept."""
+    room = ToyRoom(K)
+    yaws = [0.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0]
+    views = [room.render(yawed_view(deg)) for deg in yaws]
+    tracker = KeyframeTracker(TrackerSettings(keyframe_angle_deg=20.0, renew_overlap=0.95))
+    for i, (rgb, depth) in enumerate(views):
+        depth_in = None if yaws[i] == 12.0 else depth.astype(np.float32)
+        if yaws[i] == 16.0:
+            assert tracker.previous[0] is None and tracker.last_depth is not None  # after the colour-only frame
+            last_image, last_pose = tracker.last_depth
+            key_image, key_pose = tracker.keyframe
+        result = tracker.track(rgb, depth_in, K, i * FRAME_NS)
+    tracker.close()
+    image = tracker.last_depth[0]
+    guess = result.T_world_camera
+    _, from_keyframe = tracker._align((key_image, key_pose), image, guess)
+    _, from_last_depth = tracker._align((last_image, last_pose), image, guess)
+    assert from_last_depth > from_keyframe  # the nearer frame overlaps more...
+    assert result.fitness == pytest.approx(from_last_depth, abs=0.02)  # ... and its registration was kept
+    assert result.status == "keyframe"  # weak against the keyframe: renewed

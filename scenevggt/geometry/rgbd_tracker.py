@@ -53,10 +53,14 @@ class TrackerSettings:
     # before the turn at once.
     sharp_speed_deg_s: float = 0.0
     # A registration that lands farther than this from the motion model's guess failed, whatever its fitness:
-    # a hand-held camera cannot jump 15 cm or 10 deg against its constant-velocity path in one frame (on TUM
-    # fr1/rpy 99 % of registrations land within 6 cm / 3.2 deg), but a view whose content changed can
-    # converge 0.6 m off with half its pixels inliers.
-    max_jump_m: float = 0.15
+    # a hand-held camera cannot jump 6 cm or 10 deg against its constant-velocity path in one frame (6 cm in a
+    # 30 Hz frame takes ~100 m/s^2; on TUM fr1/rpy 99 % of registrations land within 6 cm / 3.2 deg), but a view
+    # whose content changed can converge 0.6 m off with half its pixels inliers, and a weak one 8 cm off (fr1/rpy
+    # frame 356: 80 mm and 6.7 deg from the truth, kept for ten frames until a loop closed). A failed keyframe
+    # registration is retried against the last frame with depth. Tracker alone on fr1/rpy from frames 0/4/9:
+    # 6 cm ATE 20.3/23.0/23.5 mm against 27.0 (0) with 15 cm; 5 cm 21.6, 8 cm 21.7 (0); no failures in any; the
+    # realistic seeds 0/1/2 give 10.5/10.8/10.0 mm with either.
+    max_jump_m: float = 0.06
     max_jump_deg: float = 10.0
     realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
     # With a rolling shutter (`track`'s readout; `rolling_shutter`), the colour is resampled as a global shutter at
@@ -370,6 +374,8 @@ class KeyframeTracker:
         weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
         assert self.previous is not None and self.keyframe is not None
         prev_image, T_prev, _ = self.previous
+        if prev_image is None and self.last_depth is not None:  # the frame before had no depth: the last that had
+            prev_image, T_prev = self.last_depth
         if weak and prev_image is not None and prev_image is not self.keyframe[0]:
             alt, alt_fitness = self._align((prev_image, T_prev), image, guess)
             if alt_fitness > fitness:
