@@ -172,6 +172,7 @@ def test_ctrl_c_stops_every_worker_and_resume_finishes(inputs, tmp_path):
     import sys
     import time
 
+    from terminal_signals import hear_ctrl_c
     from test_batch_support import worker_env
 
     out = tmp_path / "out"
@@ -180,7 +181,7 @@ def test_ctrl_c_stops_every_worker_and_resume_finishes(inputs, tmp_path):
             "--block-size", "4", "--no-progress", "--pipeline", "test_batch_support:slow_pipeline"]
     env = dict(os.environ, **worker_env())
     proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)  # its own process group, as a terminal's job
+                            start_new_session=True, preexec_fn=hear_ctrl_c)  # its own group, as a terminal's job
     deadline = time.monotonic() + 120
     while not list(out.glob(".*.incomplete.mcap.*")) and time.monotonic() < deadline:  # a replay is writing
         time.sleep(0.1)

@@ -21,6 +21,7 @@ from data_schemas.atomic import AtomicOutput
 from data_schemas import topics as T
 from recorders.session import partial_path_for
 from scenevggt.cli import main
+from terminal_signals import hear_ctrl_c
 
 REPO = Path(__file__).resolve().parents[1]
 TMP = re.compile(r"^\..*\.tmp$")
@@ -30,7 +31,7 @@ def _start(args: list[str], cwd: Path) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(REPO / "tests")]), PYTHONUNBUFFERED="1",
                OMP_NUM_THREADS="1")
     return subprocess.Popen([sys.executable, "-m", "scenevggt", *args], cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=hear_ctrl_c)
 
 
 def _temp_files(folder: Path) -> list[Path]:

@@ -13,6 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from terminal_signals import hear_ctrl_c
 
 from data_schemas import topics as T
 from data_schemas.frames import FrameSource
@@ -347,7 +348,7 @@ def test_missing_calibration_file(tmp_path, capsys):
 def _start_recorder(args: list[str]) -> subprocess.Popen:
     env = dict(os.environ, PYTHONPATH=str(REPO), PYTHONUNBUFFERED="1")
     return subprocess.Popen([sys.executable, "-m", "scenevggt", "record", *args], cwd=REPO, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=hear_ctrl_c)
 
 
 def _wait_for_frames(proc: subprocess.Popen, flushed_at_least: int, timeout: float = 30.0) -> int:
