@@ -56,6 +56,6 @@ def test_on_a_thread_the_output_is_deterministic_and_the_thread_stops(views):
     assert not [t for t in threading.enumerate() if t.name.startswith("keyframe-graph")]
 
 
-def test_it_is_the_default_and_can_be_turned_off():
-    assert tracker_settings(GeometryConfig()).graph_on_thread
-    assert not tracker_settings(GeometryConfig(rgbd_graph_on_thread=False)).graph_on_thread
+def test_it_is_off_by_default_and_can_be_turned_on():
+    assert not tracker_settings(GeometryConfig()).graph_on_thread
+    assert tracker_settings(GeometryConfig(rgbd_graph_on_thread=True)).graph_on_thread

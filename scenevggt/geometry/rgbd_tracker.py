@@ -11,8 +11,9 @@ to the keyframe's first registration, so it does not depend on how much valid de
 depth are aligned photometrically against the last frame that had depth and never become keyframes.
 A keyframe made in a fast turn (blurred, sheared by the rolling shutter) is replaced by the first calm frame after
 it, and a registration that lands farther from the motion model than a hand can move in a frame counts as failed.
-The keyframe pose graph works on its own thread while the next frame is tracked: tracking is relative to the
-keyframe, so only the poses given out need its loop correction, and they get it from that frame on.
+The keyframe pose graph can work on its own thread while the next frame is tracked (`graph_on_thread`): tracking
+is relative to the keyframe, so only the poses given out need its loop correction, and they get it from that
+frame on.
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ class TrackerSettings:
     shutter_realign_px: float = 0.2
     # The graph works on its own thread while the next frame is tracked (its correction reaches that frame's pose
     # and what follows); off, the tracker waits for it and the keyframe's own pose is corrected too.
-    graph_on_thread: bool = True
+    graph_on_thread: bool = False
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
