@@ -59,8 +59,8 @@ class TrackerSettings:
     # whose content changed can converge 0.6 m off with half its pixels inliers, and a weak one 8 cm off (fr1/rpy
     # frame 356: 80 mm and 6.7 deg from the truth, kept for ten frames until a loop closed). A failed keyframe
     # registration is retried against the last frame with depth. Tracker alone on fr1/rpy from frames 0/4/9:
-    # 6 cm ATE 20.3/23.0/23.5 mm against 27.0 (0) with 15 cm; 5 cm 21.6, 8 cm 21.7 (0); no failures in any; the
-    # realistic seeds 0/1/2 give 10.5/10.8/10.0 mm with either.
+    # 6 cm ATE 20.3/23.0/23.5 mm against 27.0 (0) with 15 cm; 5 cm 21.6, 8 cm 21.7 (0); no failures in any (all
+    # with the graph on its thread). The realistic seeds 0/1/2 track identically with either: no jump comes near.
     max_jump_m: float = 0.06
     max_jump_deg: float = 10.0
     realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
@@ -122,8 +122,8 @@ class KeyframeTracker:
         self.keyframe_serial = 0
         self._correction: np.ndarray | None = None  # set when the last keyframe's pose was corrected by the graph
         self.readout_s = 0.0  # the colour camera's rolling-shutter readout, as the frames give it
-        # The graph works on its own thread (loop registrations, optimisation) while frames are tracked against the
-        # new keyframe; its calls run in the order made, and its result is taken when the next frame is tracked.
+        # With `graph_on_thread`, the graph works on its own thread (loop registrations, optimisation) while the
+        # next frame is tracked; its calls run in the order made, and its result is taken when that frame is done.
         self._graph_worker: ThreadPoolExecutor | None = None
         self._graph_job: Future[np.ndarray] | None = None  # the last keyframe's add: its corrected pose
         self._graph_pose: np.ndarray | None = None  # the pose that keyframe was added with
