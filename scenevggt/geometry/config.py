@@ -116,7 +116,8 @@ class GeometryConfig:
     # tracked, and its correction reaches the poses from that frame on (off: at once, the keyframe's own pose
     # included, with the tracker waiting). It buys little and costs accuracy, so it is off. Whole fr1/rpy replay,
     # on against off, alternating runs: 10.07/10.37 against 9.48/10.34 frames/s (benchmark run: 9.88 against
-    # 9.63); ATE 20.3 against 19.7 mm; realistic demo seeds 0/1/2: 10.5/10.6/10.2 against 9.9/10.3/9.9 mm.
+    # 9.63); ATE 20.3 against 19.7 mm; realistic demo seeds 0/1/2 (before the last-depth retry): 10.5/10.6/10.2
+    # against 9.9/10.3/9.9 mm.
     rgbd_graph_on_thread: bool = False
 
     # vggt backend
