@@ -94,7 +94,6 @@ def test_the_default_gate_refuses_an_8_cm_jump(max_jump_m, expected):
     tracker = KeyframeTracker(settings)
     for i, (rgb, depth) in enumerate(views):
         result = tracker.track(rgb, depth.astype(np.float32), K, i * FRAME_NS)
-    tracker.close()
     assert result.status == expected
 
 
@@ -112,7 +111,6 @@ def test_a_weak_frame_after_a_colour_only_one_is_retried_against_the_last_depth_
             last_image, last_pose = tracker.last_depth
             key_image, key_pose = tracker.keyframe
         result = tracker.track(rgb, depth_in, K, i * FRAME_NS)
-    tracker.close()
     image = tracker.last_depth[0]
     guess = result.T_world_camera
     _, from_keyframe = tracker._align((key_image, key_pose), image, guess)

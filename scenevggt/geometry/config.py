@@ -112,13 +112,6 @@ class GeometryConfig:
     # 21 % fewer re-registrations); 1 iteration (one tracking failure on fr1/rpy); the coarse levels at half
     # resolution then the finest (fr1/rpy 33-45 mm); keeping the first depth instead of re-timing it (30-45 mm).
     rgbd_shutter_realign_px: float = 0.2
-    # On: the keyframe pose graph (loop registrations, optimisation) works on its own thread while the next frame is
-    # tracked, and its correction reaches the poses from that frame on (off: at once, the keyframe's own pose
-    # included, with the tracker waiting). It buys little and costs accuracy, so it is off. Whole fr1/rpy replay,
-    # on against off, alternating runs: 10.07/10.37 against 9.48/10.34 frames/s (benchmark run: 9.88 against
-    # 9.63); ATE 20.3 against 19.7 mm; realistic demo seeds 0/1/2 (before the last-depth retry): 10.5/10.6/10.2
-    # against 9.9/10.3/9.9 mm.
-    rgbd_graph_on_thread: bool = False
 
     # vggt backend
     vggt_resolution: int = 518  # model input width

@@ -35,7 +35,7 @@ def tracker_settings(cfg: GeometryConfig) -> TrackerSettings:
                            keyframe_interval=cfg.rgbd_keyframe_interval, edge_jump=cfg.rgbd_edge_jump,
                            compensate_depth_time=cfg.rgbd_depth_time, sharp_speed_deg_s=cfg.rgbd_sharp_speed_deg_s,
                            realign_levels=cfg.rgbd_realign_levels,
-                           shutter_realign_px=cfg.rgbd_shutter_realign_px, graph_on_thread=cfg.rgbd_graph_on_thread)
+                           shutter_realign_px=cfg.rgbd_shutter_realign_px)
 
 
 @dataclass
@@ -121,7 +121,6 @@ class RGBDBackend:
                     worker.shutdown(wait=True, cancel_futures=True)
             self._track_worker = self._depth_worker = None
             self._pending.clear()
-            self.tracker.close()
 
     def predict(self, frames: list[Frame]) -> ListPrediction:
         t0 = time.perf_counter()

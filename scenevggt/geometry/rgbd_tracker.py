@@ -11,16 +11,11 @@ to the keyframe's first registration, so it does not depend on how much valid de
 depth are aligned photometrically against the last frame that had depth and never become keyframes.
 A keyframe made in a fast turn (blurred, sheared by the rolling shutter) is replaced by the first calm frame after
 it, and a registration that lands farther from the motion model than a hand can move in a frame counts as failed.
-The keyframe pose graph can work on its own thread while the next frame is tracked (`graph_on_thread`): tracking
-is relative to the keyframe, so only the poses given out need its loop correction, and they get it from that
-frame on.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Callable
 
 import numpy as np
 
@@ -59,8 +54,7 @@ class TrackerSettings:
     # whose content changed can converge 0.6 m off with half its pixels inliers, and a weak one 8 cm off (fr1/rpy
     # frame 356: 80 mm and 6.7 deg from the truth, kept for ten frames until a loop closed). A failed keyframe
     # registration is retried against the last frame with depth. Tracker alone on fr1/rpy from frames 0/4/9:
-    # 6 cm ATE 20.3/23.0/23.5 mm against 27.0 (0) with 15 cm; 5 cm 21.6, 8 cm 21.7 (0); no failures in any (all
-    # with the graph on its thread). The realistic seeds 0/1/2 track identically with either: no jump comes near.
+    # 6 cm ATE 20.3/23.0/23.5 mm against 27.0 (0) with 15 cm; 5 cm 21.6, 8 cm 21.7 (0); no failures in any. The realistic seeds 0/1/2 track identically with either: no jump comes near.
     max_jump_m: float = 0.06
     max_jump_deg: float = 10.0
     realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
@@ -71,9 +65,6 @@ class TrackerSettings:
     # the first pose, with its depth re-timed by that motion too: hand tremor turns the camera at 8-12 Hz, so the
     # motion model's velocity, a frame old, is often the wrong sign.
     shutter_realign_px: float = 0.2
-    # The graph works on its own thread while the next frame is tracked (its correction reaches that frame's pose
-    # and what follows); off, the tracker waits for it and the keyframe's own pose is corrected too.
-    graph_on_thread: bool = False
     graph: GraphSettings = GraphSettings()  # loop closure over earlier keyframes
 
 
@@ -122,52 +113,6 @@ class KeyframeTracker:
         self.keyframe_serial = 0
         self._correction: np.ndarray | None = None  # set when the last keyframe's pose was corrected by the graph
         self.readout_s = 0.0  # the colour camera's rolling-shutter readout, as the frames give it
-        # With `graph_on_thread`, the graph works on its own thread (loop registrations, optimisation) while the
-        # next frame is tracked; its calls run in the order made, and its result is taken when that frame is done.
-        self._graph_worker: ThreadPoolExecutor | None = None
-        self._graph_job: Future[np.ndarray] | None = None  # the last keyframe's add: its corrected pose
-        self._graph_pose: np.ndarray | None = None  # the pose that keyframe was added with
-        self._graph_since_ns = 0  # ... at this frame's stamp
-
-    def _on_graph(self, call: Callable[..., Any], *args: Any) -> Future:
-        if not self.s.graph_on_thread:
-            done: Future = Future()
-            done.set_result(call(*args))
-            return done
-        if self._graph_worker is None:
-            self._graph_worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="keyframe-graph")
-        return self._graph_worker.submit(call, *args)
-
-    def _settle_graph(self, pose: np.ndarray) -> np.ndarray:
-        """Wait for the last keyframe's graph update and move the tracker by the correction it made to that
-        keyframe's pose (loop closure); returns `pose` moved alike.
-
-        Whatever was tracked from that keyframe since it was handed over (`pose`, the last frames) was tracked from
-        its uncorrected pose, so the one correction moves all of it; the motion between frames stays.
-        """
-        if self._graph_job is None:
-            return pose
-        corrected, added = self._graph_job.result(), self._graph_pose
-        self._graph_job = self._graph_pose = None
-        assert added is not None
-        if np.array_equal(corrected, added):
-            return pose
-        correction = corrected @ np.linalg.inv(added)
-        if self.keyframe is not None:
-            self.keyframe = (self.keyframe[0], correction @ self.keyframe[1])
-        if self.last_depth is not None:
-            self.last_depth = (self.last_depth[0], correction @ self.last_depth[1])
-        self._correction = correction if self._correction is None else correction @ self._correction
-        return correction @ pose
-
-    def close(self) -> None:
-        """Finish the graph's pending work (its errors surface here) and stop its thread."""
-        try:
-            self._settle_graph(np.eye(4))
-        finally:
-            if self._graph_worker is not None:
-                self._graph_worker.shutdown(wait=True)
-                self._graph_worker = None
 
     def _guess(self, t_ns: int) -> np.ndarray:
         assert self.previous is not None
@@ -242,10 +187,6 @@ class KeyframeTracker:
             image = self._image(rgb, depth, K, t_colour_ns, t_depth_ns)
             capture = (rgb, depth, K, t_colour_ns, t_depth_ns) if self._needs_motion(t_colour_ns, t_depth_ns) else None
             result, image = self._track_rgbd(image, guess, t_colour_ns, capture)
-        if self._graph_job is not None and self._graph_since_ns != t_colour_ns:
-            # The graph worked on the keyframe while this frame was tracked from it: the frame's pose gets its
-            # correction before it is given out.
-            result.T_world_camera = self._settle_graph(result.T_world_camera)
         assert self.previous is not None
         _, T_prev, t_prev = self.previous
         if self._correction is not None:  # the velocity is the motion, not the loop correction
@@ -278,10 +219,9 @@ class KeyframeTracker:
 
     def _new_keyframe(self, image: OdometryImage, pose: np.ndarray, t_ns: int, capture: Capture | None = None,
                       weak: bool = False, speed: float = 0.0) -> np.ndarray:
-        """Make the frame the keyframe and hand it to the graph, linked to the keyframe it was tracked from
-        (`weak`: only by the motion model; `speed`: deg/s the camera turned at); returns its pose, moved by the
-        correction the graph made to the previous keyframe (loop closure), which arrives now."""
-        pose = self._settle_graph(pose)
+        """Make the frame the keyframe and add it to the graph, linked to the keyframe it was tracked from
+        (`weak`: only by the motion model; `speed`: deg/s the camera turned at); returns its pose, corrected
+        when the graph closed a loop."""
         tracked_from = self.keyframe_serial if self.keyframe is not None else None
         self.keyframe_serial += 1
         self.keyframe_time = t_ns
@@ -289,18 +229,11 @@ class KeyframeTracker:
         self.keyframe_capture = capture  # raw inputs while its depth awaits a better velocity
         self.since_keyframe = 0
         self.reference_fitness = None
-        self._graph_pose, self._graph_since_ns = pose, t_ns
-        self._graph_job = self._on_graph(self.graph.add, self.keyframe_serial, image, pose, self._register,
-                                         tracked_from, weak)
-        self.keyframe = (image, pose)
-        if not self.s.graph_on_thread:  # corrected at once, the keyframe itself included
-            corrected = self._graph_job.result()
-            self._graph_job = self._graph_pose = None
-            if not np.array_equal(corrected, pose):
-                self._correction = corrected @ np.linalg.inv(pose)
-            self.keyframe = (image, corrected)
-            return corrected
-        return pose
+        corrected = self.graph.add(self.keyframe_serial, image, pose, self._register, tracked_from, weak)
+        if not np.array_equal(corrected, pose):
+            self._correction = corrected @ np.linalg.inv(pose)
+        self.keyframe = (image, corrected)
+        return corrected
 
     def _refresh_keyframe(self, velocity: Velocity) -> None:
         """Re-time the keyframe's depth with the motion actually seen from it to the next frame.
@@ -319,7 +252,7 @@ class KeyframeTracker:
         if self.last_depth is not None and self.last_depth[0] is self.keyframe[0]:
             self.last_depth = (image, self.last_depth[1])
         self.keyframe = (image, self.keyframe[1])
-        self._on_graph(self.graph.replace_image, self.keyframe_serial, image)
+        self.graph.replace_image(self.keyframe_serial, image)
 
     def _speed(self, pose: np.ndarray, t_ns: int) -> float:
         """Degrees per second the camera turned from the previous frame to this pose."""
@@ -371,7 +304,7 @@ class KeyframeTracker:
                 # It starts from the first alignment's result, so the finest levels may be enough.
                 pose, fitness = self._align(self.keyframe, image, pose, s.realign_levels)
             self.reference_fitness = fitness
-            self._on_graph(self.graph.set_reference_fitness, self.keyframe_serial, fitness)
+            self.graph.set_reference_fitness(self.keyframe_serial, fitness)
         weak = pose is None or fitness < s.renew_overlap * (self.reference_fitness or 1.0)
         assert self.previous is not None and self.keyframe is not None
         prev_image, T_prev, _ = self.previous
