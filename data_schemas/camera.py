@@ -148,25 +148,26 @@ def reproject_depth(depth: np.ndarray, intrinsics: CameraIntrinsics, T_target_so
     maps the source camera's points into the target camera), z-buffered: the nearest surface wins; NaN where
     nothing lands.
 
-    The same arithmetic, in the same order, as `unproject` then `project` (identical output), written out on
-    flat arrays: depth re-timing runs it for nearly every frame of a real recording, at a third of the cost.
+    `unproject` then `project`, in float32 on the whole pixel grid with K folded into the motion and the
+    invalid pixels masked at the end (it agrees with them to float32 rounding): depth re-timing runs it twice
+    for nearly every frame of a real recording, and in float64 on the gathered valid pixels it cost 2.4x as much.
     """
     h, w = depth.shape
     K = intrinsics
-    with np.errstate(invalid="ignore"):
-        v, u = np.nonzero(np.isfinite(depth) & (depth > 0))
-    z = depth[v, u].astype(np.float64)
-    x = (u - K.cx) / K.fx * z
-    y = (v - K.cy) / K.fy * z
-    R, t = T_target_source[:3, :3], T_target_source[:3, 3]
-    cam = [R[a, 0] * x + R[a, 1] * y + R[a, 2] * z + t[a] for a in range(3)]
-    front = cam[2] > 1e-6
-    zs = np.where(front, cam[2], 1e-6)
-    ui = np.round(K.fx * cam[0] / zs + K.cx).astype(np.int64)
-    vi = np.round(K.fy * cam[1] / zs + K.cy).astype(np.int64)
-    inside = front & (ui >= 0) & (ui < w) & (vi >= 0) & (vi < h)
+    xn = ((np.arange(w, dtype=np.float32) - np.float32(K.cx)) / np.float32(K.fx))[None, :]
+    yn = ((np.arange(h, dtype=np.float32) - np.float32(K.cy)) / np.float32(K.fy))[:, None]
+    z = np.fmax(np.asarray(depth, dtype=np.float32), np.float32(0))  # NaN -> 0: no NaN arithmetic below
+    A = (K.K @ T_target_source[:3, :3]).astype(np.float32)  # K R: the moved point's pixel coordinates times z
+    b = (K.K @ T_target_source[:3, 3]).astype(np.float32)
+    zt = (A[2, 0] * xn + A[2, 1] * yn + A[2, 2]) * z + b[2]
+    seen = (z > 0) & (zt > 1e-6)
+    inverse = np.float32(1) / np.where(seen, zt, np.float32(1))
+    u = np.rint(((A[0, 0] * xn + A[0, 1] * yn + A[0, 2]) * z + b[0]) * inverse)
+    v = np.rint(((A[1, 0] * xn + A[1, 1] * yn + A[1, 2]) * z + b[1]) * inverse)
+    seen &= (u >= 0) & (u <= w - 1) & (v >= 0) & (v <= h - 1)
+    pixel = np.where(seen, v.astype(np.float64) * w + u, 0.0).astype(np.int64)
     out = np.full(h * w, np.inf, np.float32)
-    np.minimum.at(out, vi[inside] * w + ui[inside], cam[2][inside].astype(np.float32))  # nearest wins
+    np.minimum.at(out, pixel.ravel(), np.where(seen, zt, np.float32(np.inf)).ravel())  # nearest wins
     out[np.isinf(out)] = np.nan
     return out.reshape(h, w)
 
