@@ -25,6 +25,13 @@ def test_demo_end_to_end(tmp_path, capsys, assert_valid_mcap):
     se3 = float(re.search(r"ATE \(se3.*RMSE ([0-9.]+) m", text).group(1))
     sim3 = float(re.search(r"ATE \(sim3.*RMSE ([0-9.]+) m", text).group(1))
     assert se3 < 0.006 and sim3 < 0.006, text  # measured 2.2 mm and 2.1 mm (ideal sensor, exact masks)
+    smoothed = re.search(r"ATE of the CCMA-smoothed poses \(se3\): RMSE ([0-9.]+) m, RPE ([0-9.]+) mm/frame \(raw ([0-9.]+)\)",
+                         text)
+    assert smoothed, text
+    from scenevggt.eval.evaluate import EvalOptions, evaluate
+    expected, _, _ = evaluate(out, scene, EvalOptions(alignment="se3", pose="smoothed"))
+    assert abs(float(smoothed.group(1)) - expected["ate_rmse"]) < 1e-6  # the smoothed channel, not the raw one again
+    assert float(smoothed.group(2)) < float(smoothed.group(3))  # smoothing takes out frame-to-frame jitter
     assert "objects:" in text and "90 frames" in text and "sensor ideal, masks exact" in text
     assert re.search(r"free seats: agreement [0-9.]+ .*precision [0-9.]+ \(safety.*recall [0-9.]+ \(usefulness", text)
     assert re.search(r"\d+ free seats? of \d+ known", text) and re.search(r"(free|occupied) chair [0-9.]+ m", text), text

@@ -9,6 +9,10 @@ scene's ground truth (trajectory, objects, change events, free seats).
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from scenevggt.eval.evaluate import EvalOptions
 
 HELP = "render the synthetic scene, run the pipeline on it and print the evaluation (CPU, a minute or two)"
 
@@ -118,6 +122,9 @@ def run(args: argparse.Namespace) -> int:
         if args.backend == "rgbd":
             se3, _, _ = evaluate(output, scene, _se3_options())
             print(f"ATE (se3, no scale; sensor depth is metric): RMSE {se3['ate_rmse']:.6f} m")
+            smoothed, _, _ = evaluate(output, scene, _se3_options("smoothed"))
+            print(f"ATE of the CCMA-smoothed poses (se3): RMSE {smoothed['ate_rmse']:.6f} m, "
+                  f"RPE {smoothed['rpe_trans_rmse'] * 1000:.1f} mm/frame (raw {se3['rpe_trans_rmse'] * 1000:.1f})")
         if args.segmenter != "none":
             from scenevggt.eval.seat_answers_file import answer_at, format_answer
 
@@ -132,7 +139,8 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _se3_options():
+def _se3_options(pose: str = "raw") -> "EvalOptions":
+    """Raw: the backend's poses, which the map is built with; smoothed: what the paper's CCMA step makes of them."""
     from scenevggt.eval.evaluate import EvalOptions
 
-    return EvalOptions(alignment="se3")
+    return EvalOptions(alignment="se3", pose=pose)
