@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from data_schemas.records import CameraIntrinsics
 from scenevggt.geometry.unproject import unproject
@@ -48,13 +49,47 @@ def test_map_stops_growing_when_the_camera_revisits():
     lap = 60
     frames = toy_frames(3 * lap, 160, 120, loops=20 / (lap / 30))
     m = VoxelMap(0.05)
-    sizes, capacity = [], []
+    sizes, held = [], []
     for f in frames:
         p, c = unproject(f.depth, f.rgb, f.intrinsics, f.gt_T_world_camera, np.ones(f.depth.shape, bool), 2)
         m.insert(p, c)
         sizes.append(len(m))
-        capacity.append(m.nbytes)
+        held.append(m.nbytes)
     first, second, third = sizes[lap - 1], sizes[2 * lap - 1] - sizes[lap - 1], sizes[-1] - sizes[2 * lap - 1]
     assert first > 2000
     assert second < 0.05 * first and third < 0.01 * first and third < second, (first, second, third)
-    assert capacity[-1] == capacity[2 * lap - 1]  # no reallocation in the last lap
+    assert held == [n * (8 + 12 + 3) for n in sizes]  # memory is the voxels (key, point, colour), nothing per frame
+
+
+def test_insert_returns_each_new_voxels_mean_in_key_order_against_a_brute_force_reference():
+    rng = np.random.default_rng(3)
+    size = 0.1
+    m = VoxelMap(size)
+    seen: dict[tuple[int, int, int], None] = {}
+    for block in range(4):
+        pts = (rng.normal(0, 0.4, (3000, 3)) + block * 0.2).astype(np.float32)
+        cols = rng.integers(0, 256, (3000, 3), dtype=np.uint8)
+        got, got_c = m.insert(pts, cols)
+        cells = np.floor(pts / np.float32(size)).astype(np.int64)
+        groups: dict[tuple[int, int, int], list[int]] = {}
+        for i, cell in enumerate(map(tuple, cells)):
+            groups.setdefault(cell, []).append(i)
+        fresh = sorted(cell for cell in groups if cell not in seen)  # (x, y, z) order
+        assert len(got) == len(fresh) > 0
+        for k, cell in enumerate(fresh):
+            members = groups[cell]
+            np.testing.assert_allclose(got[k], pts[members].astype(np.float64).mean(0), atol=1e-6)
+            np.testing.assert_array_equal(got_c[k], np.rint(cols[members].astype(np.float64).mean(0)))
+            seen[cell] = None
+        assert len(m) == len(seen)
+    allp, allc = m.points()
+    assert len(allp) == len(seen) and allc.dtype == np.uint8
+    keys = np.floor(allp / np.float32(size)).astype(np.int64)
+    assert [tuple(k) for k in keys] == sorted(seen)  # every voxel once, in key order
+
+
+def test_a_point_far_outside_the_grid_is_refused():
+    m = VoxelMap(0.03)
+    with pytest.raises(ValueError, match="beyond"):
+        m.insert(np.array([[1e6, 0.0, 0.0]], np.float32), np.zeros((1, 3), np.uint8))
+    assert len(m) == 0

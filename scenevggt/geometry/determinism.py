@@ -12,7 +12,7 @@ _active = 0  # calls inside the context now, on any Python thread
 
 @contextlib.contextmanager
 def open3d_single_thread() -> Iterator[None]:
-    """Limit Open3D to one thread for the duration (odometry, voxel means), then lift the limit again.
+    """Limit Open3D to one thread for the duration (odometry, pose-graph information), then lift the limit again.
 
     The limit is process-wide: with several Python threads inside at once (registrations run side by side,
     each on its own thread), it is lifted only when the last one leaves, so none of them ever runs wider.
