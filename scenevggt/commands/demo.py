@@ -9,11 +9,7 @@ scene's ground truth (trajectory, objects, change events, free seats).
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING
-
-if TYPE_CHECKING:
-    from scenevggt.eval.evaluate import EvalOptions
-
+from pathlib import Path
 HELP = "render the synthetic scene, run the pipeline on it and print the evaluation (CPU, a minute or two)"
 
 DEFAULT_FRAMES = 300
@@ -60,7 +56,6 @@ def run(args: argparse.Namespace) -> int:
     import shutil
     import tempfile
     import time
-    from pathlib import Path
 
     from converters.synthetic import SynthConfig, generate_synthetic_mcap
     from scenevggt.commands.eval import format_report
@@ -120,11 +115,11 @@ def run(args: argparse.Namespace) -> int:
               + (f" -> {output}" if temp is None else ""))
         print(format_report(report))
         if args.backend == "rgbd":
-            se3, _, _ = evaluate(output, scene, _se3_options())
-            print(f"ATE (se3, no scale; sensor depth is metric): RMSE {se3['ate_rmse']:.6f} m")
-            smoothed, _, _ = evaluate(output, scene, _se3_options("smoothed"))
-            print(f"ATE of the CCMA-smoothed poses (se3): RMSE {smoothed['ate_rmse']:.6f} m, "
-                  f"RPE {smoothed['rpe_trans_rmse'] * 1000:.1f} mm/frame (raw {se3['rpe_trans_rmse'] * 1000:.1f})")
+            raw_ate, raw_rpe = _se3_errors(output, scene, "raw")
+            print(f"ATE (se3, no scale; sensor depth is metric): RMSE {raw_ate:.6f} m")
+            smooth_ate, smooth_rpe = _se3_errors(output, scene, "smoothed")
+            print(f"ATE of the CCMA-smoothed poses (se3): RMSE {smooth_ate:.6f} m, "
+                  f"RPE {smooth_rpe * 1000:.1f} mm/frame (raw {raw_rpe * 1000:.1f})")
         if args.segmenter != "none":
             from scenevggt.eval.seat_answers_file import answer_at, format_answer
 
@@ -139,8 +134,12 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _se3_options(pose: str = "raw") -> "EvalOptions":
-    """Raw: the backend's poses, which the map is built with; smoothed: what the paper's CCMA step makes of them."""
-    from scenevggt.eval.evaluate import EvalOptions
+def _se3_errors(output: Path, scene: Path, pose: str) -> tuple[float, float]:
+    """ATE and RPE (metres, RMSE) of a pose channel without scale; raw: the backend's poses, which the map is built
+    with; smoothed: what the paper's CCMA step makes of them. The trajectory alone: the objects were scored above."""
+    from scenevggt.eval.ate import compute_ate, compute_rpe
+    from scenevggt.eval.trajectory_io import load_trajectory
 
-    return EvalOptions(alignment="se3", pose=pose)
+    ate = compute_ate(load_trajectory(scene, "gt"), load_trajectory(output, pose), "se3")
+    rpe = compute_rpe(ate.reference, ate.estimate, 1)
+    return float(ate.stats["rmse"]), float(rpe.stats["rmse"])
