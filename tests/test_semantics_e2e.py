@@ -52,9 +52,9 @@ def test_free_seat_answers_and_costs(synthetic_run):
     points = max(d["semantics.memory_points"] for d in diags)
     cap = SemanticsConfig().max_points_per_object * max(d["semantics.objects"] for d in diags)
     assert points <= cap  # object point sets are capped
-    share = sum(d["semantics.stage_s"] for d in diags) / sum(d["block.total_s"] for d in diags)
-    assert share < 0.45  # target < 30 % (measured 14.6 %); 3x: CI timing is noisy
-    assert all(np.isfinite(d["semantics.total_s"]) for d in diags)
+    # Its share of the block time (target < 30 %) is timing: benchmarks/semantics_synthetic.py measures it. Here
+    # only that every block reports its stage time.
+    assert all(np.isfinite(d["semantics.total_s"]) and d["semantics.stage_s"] >= 0 for d in diags)
 
 
 def test_a_phantom_or_occupied_free_seat_fails_the_block():

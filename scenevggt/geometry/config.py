@@ -112,6 +112,10 @@ class GeometryConfig:
     # 21 % fewer re-registrations); 1 iteration (one tracking failure on fr1/rpy); the coarse levels at half
     # resolution then the finest (fr1/rpy 33-45 mm); keeping the first depth instead of re-timing it (30-45 mm).
     rgbd_shutter_realign_px: float = 0.2
+    # Frames of a block tracked before the pose graph closed a loop (later in the same block) are moved with their
+    # keyframes to where the graph put them, so the block is emitted in the graph's latest state (False: as
+    # tracked). The tracking itself is unchanged.
+    rgbd_reanchor: bool = True
 
     # vggt backend
     vggt_resolution: int = 518  # model input width

@@ -6,7 +6,9 @@ disparity steps). A hand-held session keeps coming back to views it has seen, so
 also registered against the earlier keyframes its pose says overlap it; a good registration is a loop
 edge, and the graph (odometry edges between consecutive keyframes, loop edges) is optimised with
 Open3D's robust Levenberg-Marquardt, whose line process prunes loop edges that disagree with the rest.
-Only what is tracked after an optimisation sees its correction: emitted poses are never rewritten.
+Emitted poses are never rewritten: what is tracked after an optimisation sees its correction, and so do the
+frames of the current block not yet emitted, re-expressed through their keyframes' optimised poses
+(`optimised`, the backend's business).
 
 Memory and time stay flat in sequence length: the graph holds the last `window` keyframes; the oldest
 of them is the fixed reference of the optimisation.
@@ -88,6 +90,9 @@ class KeyframeGraph:
     edges: list[_Edge] = field(default_factory=list)
     loops: int = 0  # loop edges accepted over the whole run
     optimisations: int = 0
+    # Keyframe poses by key as the last optimisation left them: a new dict each time, never changed afterwards,
+    # so a reader on another thread may keep one while the graph moves on.
+    optimised: dict[int, np.ndarray] | None = None
 
     def add(self, key: int, image: OdometryImage, pose: np.ndarray, register: Register,
             tracked_from: int | None = None, weak: bool = False) -> np.ndarray:
@@ -186,9 +191,10 @@ class KeyframeGraph:
         with o3d.utility.VerbosityContextManager(o3d.utility.VerbosityLevel.Error):
             reg.global_optimization(graph, reg.GlobalOptimizationLevenbergMarquardt(),
                                     reg.GlobalOptimizationConvergenceCriteria(), option)
-        for node, optimised in zip(self.nodes, graph.nodes):
-            node.pose = np.array(optimised.pose, dtype=np.float64)
+        for node, result in zip(self.nodes, graph.nodes):
+            node.pose = np.array(result.pose, dtype=np.float64)
         self.optimisations += 1
+        self.optimised = {node.key: node.pose.copy() for node in self.nodes}
 
     def _trim(self) -> None:
         if len(self.nodes) <= self.settings.window:

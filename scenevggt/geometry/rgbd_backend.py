@@ -3,7 +3,9 @@
 Poses come from one continuous `KeyframeTracker` that outlives the lists: each frame is tracked once,
 when it first appears (the keyframes a list repeats from the previous one keep their pose), and a list's
 poses are that track seen from the list's first frame. So block boundaries add no drift, and the stream
-anchors each list on the raw keyframe pose (`ListPrediction.continuous`). Colour frames without depth are
+anchors each list on the raw keyframe pose (`ListPrediction.continuous`). Where the pose graph closed a loop
+while a list's new frames were tracked, the frames tracked before it are moved with their keyframes to where
+the graph put them (`rgbd_reanchor`): the whole block leaves in the graph's latest state, at no extra latency. Colour frames without depth are
 tracked photometrically against the last frame with depth; they get no depth (confidence at the floor,
 so they add nothing to the map) and are counted in `colour_only_frames`.
 """
@@ -23,7 +25,7 @@ from scenevggt.block_types import ListPrediction, TrackResult
 from .config import GeometryConfig
 from .flow_tracks import track_points
 from .rgbd_odometry import downsample
-from .rgbd_tracker import KeyframeTracker, TrackerSettings
+from .rgbd_tracker import KeyframeTracker, TrackedFrame, TrackerSettings, reanchored
 from .sensor_depth import depth_confidence, depth_on_colour_grid, device_confidence_on_colour_grid
 
 
@@ -44,8 +46,8 @@ class _Tracked:
 
     depth: np.ndarray  # on the colour grid, NaN invalid (all NaN without sensor depth)
     confidence: np.ndarray
-    T_world_camera: np.ndarray
-    status: str
+    result: TrackedFrame
+    optimised: dict[int, np.ndarray] | None  # keyframe poses after the graph's last optimisation, as of this frame
     colour_only: bool
     failures: int  # the tracker's failure count after this frame
     depth_s: float
@@ -98,7 +100,7 @@ class RGBDBackend:
         t0 = time.perf_counter()
         readout = f.color_readout_s if self.config.rgbd_readout_s is None else self.config.rgbd_readout_s
         result = self.tracker.track(rgb, small_depth, K, f.timestamp_ns, f.depth_timestamp_ns, readout)
-        return _Tracked(d, c, result.T_world_camera, result.status, f.depth is None, self.tracker.failures, depth_s,
+        return _Tracked(d, c, result, self.tracker.graph.optimised, f.depth is None, self.tracker.failures, depth_s,
                         time.perf_counter() - t0)
 
     def _submit(self, f: Frame) -> Future[_Tracked]:
@@ -130,22 +132,29 @@ class RGBDBackend:
         with self._lock:  # frames never announced are tracked now, in list order
             jobs = [None if f.index in self._poses else self._pending.pop(f.index, None) or self._submit(f)
                     for f in frames]
+        new: list[tuple[int, _Tracked]] = []
         for f, job in zip(frames, jobs):
             if job is None:  # a keyframe the previous list had: the same frame, the same depth and pose
                 d, c = self._depths[f.index]
                 status[f.index] = self.status.get(f.index, "known")
             else:
                 tracked = job.result()
+                new.append((f.index, tracked))
                 d, c = tracked.depth, tracked.confidence
                 depth_s += tracked.depth_s
                 odometry_s += tracked.odometry_s
-                self._poses[f.index] = tracked.T_world_camera
-                status[f.index] = tracked.status
+                self._poses[f.index] = tracked.result.T_world_camera
+                status[f.index] = tracked.result.status
                 self._failures = tracked.failures
                 if tracked.colour_only:
                     colour_only.append(f.index)
             depths.append(d)
             confs.append(c)
+        if new and self.config.rgbd_reanchor:  # the graph as it stood after the list's last new frame
+            last = new[-1][1]
+            for index, tracked in new:
+                if tracked.result.optimisations < last.result.optimisations:
+                    self._poses[index] = reanchored(tracked.result, last.optimised)
         t1 = time.perf_counter()
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
         depth = np.stack(depths).astype(np.float32, copy=False)  # float32 already: no second 13 MB copy

@@ -78,6 +78,20 @@ class TrackedFrame:
     T_world_camera: np.ndarray
     status: str  # "keyframe" | "tracked" | "colour_only" | "failed" | "first"
     fitness: float
+    # The keyframe the pose hangs from (its serial; None before the first) and the pose relative to it, so that a
+    # later optimisation of the graph can move the frame with its keyframe (`reanchored`).
+    keyframe: int | None = None
+    T_keyframe_camera: np.ndarray | None = None
+    optimisations: int = 0  # the graph's optimisations so far
+
+
+def reanchored(tracked: TrackedFrame, optimised: dict[int, np.ndarray] | None) -> np.ndarray:
+    """The frame's pose with its keyframe where an optimisation of the graph put it (`KeyframeGraph.optimised`);
+    as tracked where that optimisation does not hold its keyframe (none yet, or trimmed from the window)."""
+    if optimised is None or tracked.keyframe is None or tracked.keyframe not in optimised \
+            or tracked.T_keyframe_camera is None:
+        return tracked.T_world_camera
+    return optimised[tracked.keyframe] @ tracked.T_keyframe_camera
 
 
 def reject_depth_edges(depth: np.ndarray, jump: float) -> np.ndarray:
@@ -165,6 +179,15 @@ class KeyframeTracker:
               t_depth_ns: int | None = None, readout_s: float = 0.0) -> TrackedFrame:
         """Pose at the colour instant. `rgb`/`depth` at the working resolution of K (depth NaN invalid);
         `readout_s`: the colour camera's rolling-shutter readout (0: a global shutter)."""
+        result = self._track(rgb, depth, K, t_colour_ns, t_depth_ns, readout_s)
+        result.optimisations = self.graph.optimisations
+        if self.keyframe is not None:  # its pose is the graph node's: set when added, optimised only at an addition
+            result.keyframe = self.keyframe_serial
+            result.T_keyframe_camera = np.linalg.inv(self.keyframe[1]) @ result.T_world_camera
+        return result
+
+    def _track(self, rgb: np.ndarray, depth: np.ndarray | None, K: CameraIntrinsics, t_colour_ns: int,
+               t_depth_ns: int | None, readout_s: float) -> TrackedFrame:
         self.readout_s = readout_s
         image: OdometryImage | None
         if self.previous is None:
