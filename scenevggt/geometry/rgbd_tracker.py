@@ -54,8 +54,9 @@ class TrackerSettings:
     # whose content changed can converge 0.6 m off with half its pixels inliers, and a weak one 8 cm off (fr1/rpy
     # frame 356: 80 mm and 6.7 deg from the truth, kept for ten frames until a loop closed). A failed keyframe
     # registration is retried against the last frame with depth. Tracker alone on fr1/rpy from frames 0/4/9:
-    # 6 cm ATE 20.3/23.0/23.5 mm against 27.0 (0) with 15 cm; 5 cm 21.6, 8 cm 21.7 (0); no failures in any. The
-    # realistic seeds 0/1/2 track identically with either: no jump comes near.
+    # 6 cm ATE 21.3/23.4/23.5 mm against 21.9/24.3 (0/4) with 15 cm; 5 cm 21.9, 8 cm 21.3 (0); no failures in any
+    # (at the graph-thread commit, since removed: 20.3/23.0/23.5 against 27.0). The realistic seeds 0/1/2 track
+    # identically with either: no jump comes near.
     max_jump_m: float = 0.06
     max_jump_deg: float = 10.0
     realign_levels: int = 0  # the re-align after depth re-timing runs this many finest pyramid levels (0 = all)
