@@ -114,7 +114,9 @@ class GeometryConfig:
     rgbd_shutter_realign_px: float = 0.2
     # Frames of a block tracked before the pose graph closed a loop (later in the same block) are moved with their
     # keyframes to where the graph put them, so the block is emitted in the graph's latest state (False: as
-    # tracked). The tracking itself is unchanged.
+    # tracked). The tracking itself is unchanged. Blocks of 10, TUM fr1/rpy started at frames 0/2/4/6/9: ATE
+    # 20.3/18.7/22.8/17.4/23.2 mm against 21.3/20.3/23.4/19.5/23.5 as tracked; realistic seeds 0/1/2: 9.2/9.3/8.8
+    # against 9.5/10.3/9.7 mm.
     rgbd_reanchor: bool = True
 
     # vggt backend

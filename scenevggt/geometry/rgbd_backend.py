@@ -5,9 +5,9 @@ when it first appears (the keyframes a list repeats from the previous one keep t
 poses are that track seen from the list's first frame. So block boundaries add no drift, and the stream
 anchors each list on the raw keyframe pose (`ListPrediction.continuous`). Where the pose graph closed a loop
 while a list's new frames were tracked, the frames tracked before it are moved with their keyframes to where
-the graph put them (`rgbd_reanchor`): the whole block leaves in the graph's latest state, at no extra latency. Colour frames without depth are
-tracked photometrically against the last frame with depth; they get no depth (confidence at the floor,
-so they add nothing to the map) and are counted in `colour_only_frames`.
+the graph put them (`rgbd_reanchor`): the whole block leaves in the graph's latest state, at no extra latency.
+Colour frames without depth are tracked photometrically against the last frame with depth; they get no depth
+(confidence at the floor, so they add nothing to the map) and are counted in `colour_only_frames`.
 """
 
 from __future__ import annotations
