@@ -39,7 +39,7 @@ class _ScriptedTracker:
             self.graph.optimised = {1: _pose(0.05), 2: pose}
         key = 1 if i < 4 else 2
         anchor = np.eye(4) if key == 1 else pose
-        return TrackedFrame(pose, "tracked", 1.0, key, np.linalg.inv(anchor) @ pose, self.graph.optimisations)
+        return TrackedFrame(pose, "tracked", 1.0, key, np.linalg.inv(anchor) @ pose)
 
 
 @pytest.fixture(scope="module")
@@ -86,27 +86,29 @@ def test_a_block_without_an_optimisation_is_as_tracked_and_a_repeated_keyframe_k
 
 
 def test_reanchored_keeps_the_tracked_pose_where_the_graph_lost_the_keyframe():
-    tracked = TrackedFrame(_pose(0.3, 5.0), "tracked", 1.0, 7, _pose(0.01), 2)
+    tracked = TrackedFrame(_pose(0.3, 5.0), "tracked", 1.0, 7, _pose(0.01))
     np.testing.assert_array_equal(reanchored(tracked, None), tracked.T_world_camera)
     np.testing.assert_array_equal(reanchored(tracked, {8: np.eye(4)}), tracked.T_world_camera)  # trimmed
     np.testing.assert_allclose(reanchored(tracked, {7: _pose(1.0)}), _pose(1.01), atol=1e-12)
-    assert reanchored(TrackedFrame(np.eye(4), "first", 0.0), {1: _pose(1.0)}) is not None
+    first = TrackedFrame(_pose(0.2), "first", 0.0)  # before any keyframe: nothing to hang from
+    np.testing.assert_array_equal(reanchored(first, {1: _pose(1.0)}), first.T_world_camera)
 
 
 def test_the_real_tracker_hangs_each_frame_from_its_keyframe(frames):
     tracker = KeyframeTracker(TrackerSettings())
-    results = [tracker.track(f.rgb, f.depth, f.intrinsics, f.timestamp_ns) for f in frames]
+    results = [(tracker.track(f.rgb, f.depth, f.intrinsics, f.timestamp_ns), tracker.graph.optimised)
+               for f in frames]
     checked = 0
-    for result in results:
+    for result, optimised in results:
         assert result.keyframe is not None and result.T_keyframe_camera is not None
-        if result.optimisations != tracker.graph.optimisations:
+        if optimised is not tracker.graph.optimised:
             continue  # its keyframe may have moved since
         node = tracker.graph._node(result.keyframe)  # hanging it from its keyframe's pose gives the tracked pose
         assert node is not None
         np.testing.assert_allclose(node.pose @ result.T_keyframe_camera, result.T_world_camera, atol=1e-9)
         checked += 1
     assert checked >= len(frames) // 2
-    assert len({r.keyframe for r in results}) >= 2  # the toy camera moves enough to renew its keyframe
+    assert len({r.keyframe for r, _ in results}) >= 2  # the toy camera moves enough to renew its keyframe
 
 
 def test_each_optimisation_leaves_its_own_poses_which_later_ones_do_not_change():

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+
 HELP = "render the synthetic scene, run the pipeline on it and print the evaluation (CPU, a minute or two)"
 
 DEFAULT_FRAMES = 300

@@ -47,7 +47,8 @@ class _Tracked:
     depth: np.ndarray  # on the colour grid, NaN invalid (all NaN without sensor depth)
     confidence: np.ndarray
     result: TrackedFrame
-    optimised: dict[int, np.ndarray] | None  # keyframe poses after the graph's last optimisation, as of this frame
+    # The graph's `optimised` as of this frame: a new dict at each optimisation, so the same object means none since.
+    optimised: dict[int, np.ndarray] | None
     colour_only: bool
     failures: int  # the tracker's failure count after this frame
     depth_s: float
@@ -153,7 +154,7 @@ class RGBDBackend:
         if new and self.config.rgbd_reanchor:  # the graph as it stood after the list's last new frame
             last = new[-1][1]
             for index, tracked in new:
-                if tracked.result.optimisations < last.result.optimisations:
+                if tracked.optimised is not last.optimised:  # an optimisation came after it
                     self._poses[index] = reanchored(tracked.result, last.optimised)
         t1 = time.perf_counter()
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}

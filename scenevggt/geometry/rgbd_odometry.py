@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from data_schemas.camera import depth_or_zero
 from data_schemas.records import CameraIntrinsics
 
 from .determinism import open3d_single_thread
@@ -85,7 +86,7 @@ def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryIma
     import open3d.core as o3c
 
     colour = np.ascontiguousarray(rgb, dtype=np.float32) / np.float32(255.0)
-    z = np.ascontiguousarray(np.fmax(np.asarray(depth, dtype=np.float32), np.float32(0)))  # NaN -> 0
+    z = np.ascontiguousarray(depth_or_zero(depth))
     image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3c.Tensor(colour)),
                                      o3d.t.geometry.Image(o3c.Tensor(z)))
     return OdometryImage(image, K, np.asarray(rgb, dtype=np.uint8), np.asarray(depth, dtype=np.float32))

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from data_schemas.camera import depth_or_zero
 from data_schemas.records import CameraIntrinsics
 from data_schemas.transforms import rotation_angle
 
@@ -83,7 +84,6 @@ class TrackedFrame:
     # later optimisation of the graph can move the frame with its keyframe (`reanchored`).
     keyframe: int | None = None
     T_keyframe_camera: np.ndarray | None = None
-    optimisations: int = 0  # the graph's optimisations so far
 
 
 def reanchored(tracked: TrackedFrame, optimised: dict[int, np.ndarray] | None) -> np.ndarray:
@@ -101,7 +101,7 @@ def reject_depth_edges(depth: np.ndarray, jump: float) -> np.ndarray:
 
     if jump <= 0:
         return depth
-    z = np.fmax(np.asarray(depth, dtype=np.float32), np.float32(0))  # NaN -> 0 (nan_to_num is 25x slower)
+    z = depth_or_zero(depth)
     kernel = np.ones((3, 3), np.uint8)
     hi = cv2.dilate(z, kernel)
     lo = cv2.erode(np.where(z > 0, z, np.float32(1e6)), kernel)
@@ -181,7 +181,6 @@ class KeyframeTracker:
         """Pose at the colour instant. `rgb`/`depth` at the working resolution of K (depth NaN invalid);
         `readout_s`: the colour camera's rolling-shutter readout (0: a global shutter)."""
         result = self._track(rgb, depth, K, t_colour_ns, t_depth_ns, readout_s)
-        result.optimisations = self.graph.optimisations
         if self.keyframe is not None:  # its pose is the graph node's: set when added, optimised only at an addition
             result.keyframe = self.keyframe_serial
             result.T_keyframe_camera = np.linalg.inv(self.keyframe[1]) @ result.T_world_camera

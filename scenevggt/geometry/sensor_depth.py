@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from data_schemas.camera import depth_or_zero
 from data_schemas.records import CameraIntrinsics, Frame
 
 
@@ -79,7 +80,7 @@ def depth_confidence(depth: np.ndarray, device_confidence: np.ndarray | None = N
     """
     import cv2
 
-    z = np.fmax(np.asarray(depth, dtype=np.float32), np.float32(0))  # NaN -> 0 (nan_to_num is 25x slower)
+    z = depth_or_zero(depth)
     grad = np.abs(cv2.Sobel(z, cv2.CV_32F, 1, 0, ksize=3))
     np.maximum(grad, np.abs(cv2.Sobel(z, cv2.CV_32F, 0, 1, ksize=3)), out=grad)
     usable = (z > 0) & ~(grad > np.float32(0.4) * np.maximum(z, np.float32(1e-3)))  # edge: > ~5% jump per pixel
