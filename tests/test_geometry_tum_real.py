@@ -82,3 +82,16 @@ def test_replay_of_real_data_matches_its_recorded_golden(rpy, tmp_path):
     changed = tmp_path / "changed.mcap"
     assert main(["replay", str(rec), "-o", str(changed), "--no-progress", "--set", "geometry.rgbd_readout_s=0"]) == 0
     assert not diff_files(GOLDEN, changed, tolerances).ok
+
+
+def test_a_second_replay_in_the_same_process_gives_the_same_poses(rpy, tmp_path):
+    """The odometry does not depend on where its buffers land in memory (Open3D's IPP pyramid did: the same
+    input gave centimetres apart in one process), so the second run in a warm process repeats the first."""
+    rec, out, _ = rpy
+    again = tmp_path / "again.mcap"
+    assert main(["replay", str(rec), "-o", str(again), "--no-progress"]) == 0
+    for topic in (T.POSE_RAW, T.POSE_SMOOTHED):
+        first = [m.message for m in McapFile(out).messages([topic])]
+        second = [m.message for m in McapFile(again).messages([topic])]
+        assert len(first) == len(second) == 90
+        assert first == second, topic

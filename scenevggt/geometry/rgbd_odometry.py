@@ -2,11 +2,13 @@
 
 The caller (`rgbd_tracker`) registers frames against a keyframe and gives a good initial guess, so
 large gaps still converge; a colour frame without depth is registered by photometric alignment alone.
+Each image keeps its pyramid (`odometry_pyramid`: Open3D's algorithm, built once, the same answer every call).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -15,6 +17,12 @@ from data_schemas.camera import depth_or_zero
 from data_schemas.records import CameraIntrinsics
 
 from .determinism import open3d_single_thread
+from .odometry_pyramid import Pyramid, multi_scale
+
+
+_PYRAMIDS_LOCK = threading.Lock()
+#: The methods registered on our own pyramids (`odometry_pyramid`); point-to-plane keeps Open3D's call.
+_OWN_PYRAMIDS = ("hybrid", "intensity")
 
 
 @dataclass
@@ -23,8 +31,20 @@ class OdometryImage:
 
     rgbd: Any  # open3d.t.geometry.RGBDImage
     intrinsics: CameraIntrinsics
-    rgb: np.ndarray | None = None  # the uint8 colour it was made from
-    depth: np.ndarray | None = None  # the depth (metres, NaN invalid) it was made from
+    rgb: np.ndarray | None = None  # the uint8 colour it was made from (its own copy)
+    depth: np.ndarray | None = None  # the depth (metres, NaN invalid) it was made from (its own copy)
+    # Its odometry pyramids by (depth_max, depth_outlier_trunc), built on first use (`odometry_pyramid`).
+    pyramids: dict[tuple[float, float], Pyramid] = field(default_factory=dict, repr=False, compare=False)
+
+    def pyramid(self, depth_max: float, depth_outlier_trunc: float) -> Pyramid | None:
+        """None for an image made without `wrap` (no arrays to build from)."""
+        if self.rgb is None or self.depth is None:
+            return None
+        key = (float(depth_max), float(depth_outlier_trunc))
+        with _PYRAMIDS_LOCK:  # loop registrations on threads share the new keyframe
+            if key not in self.pyramids:
+                self.pyramids[key] = Pyramid(self.rgb, self.depth, self.intrinsics.K, *key)
+            return self.pyramids[key]
 
 
 #: Gauss-Newton iterations per pyramid level, coarse to fine (the measurement behind it: GeometryConfig).
@@ -89,7 +109,8 @@ def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryIma
     z = np.ascontiguousarray(depth_or_zero(depth))
     image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3c.Tensor(colour)),
                                      o3d.t.geometry.Image(o3c.Tensor(z)))
-    return OdometryImage(image, K, np.asarray(rgb, dtype=np.uint8), np.asarray(depth, dtype=np.float32))
+    # Copies, as Open3D's tensors are: the pyramid is built from them later, on first use.
+    return OdometryImage(image, K, np.array(rgb, dtype=np.uint8), np.array(depth, dtype=np.float32))
 
 
 def valid_depth_fraction(image: OdometryImage, depth_max: float) -> float:
@@ -114,17 +135,26 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
     methods = {"hybrid": odometry.Method.Hybrid, "point_to_plane": odometry.Method.PointToPlane,
                "intensity": odometry.Method.Intensity}
     criteria = [odometry.OdometryConvergenceCriteria(int(i)) for i in iterations]
+    loss = loss or odometry.OdometryLossParams()
     # Open3D's transformation maps source-camera points into the target camera: the inverse pose.
-    init = o3c.Tensor(np.linalg.inv(init_T_source_target), o3c.float64)
-    K = o3c.Tensor(source.intrinsics.K, o3c.float64)
+    init = np.linalg.inv(init_T_source_target)
     try:
         with open3d_single_thread():
-            result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, init, 1.0, float(depth_max),
-                                                        criteria, methods[method], loss or odometry.OdometryLossParams())
+            source_pyramid = source.pyramid(depth_max, loss.depth_outlier_trunc) if method in _OWN_PYRAMIDS else None
+            target_pyramid = target.pyramid(depth_max, loss.depth_outlier_trunc) if source_pyramid is not None else None
+            if source_pyramid is not None and target_pyramid is not None:
+                # Open3D's algorithm, on the pyramids each image keeps (`odometry_pyramid`): repeatable, and
+                # built once per image
+                transformation, raw_fitness = multi_scale(source_pyramid, target_pyramid, init, criteria, loss, method)
+            else:  # point-to-plane, or an image made without `wrap`: Open3D's own call
+                K = o3c.Tensor(source.intrinsics.K, o3c.float64)
+                result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, o3c.Tensor(init, o3c.float64),
+                                                            1.0, float(depth_max), criteria, methods[method], loss)
+                transformation, raw_fitness = result.transformation.numpy().astype(np.float64), float(result.fitness)
     except RuntimeError:  # singular system: too little structure or overlap
         return OdometryOutcome(np.array(init_T_source_target, dtype=np.float64), 0.0, False)
-    T = np.linalg.inv(result.transformation.numpy().astype(np.float64))
-    fitness = float(result.fitness) / valid_depth_fraction(source, depth_max)
+    T = np.linalg.inv(transformation)
+    fitness = raw_fitness / valid_depth_fraction(source, depth_max)
     return OdometryOutcome(T, fitness, bool(np.isfinite(T).all() and fitness >= min_fitness))
 
 
