@@ -105,7 +105,7 @@ def _open3d_multi_scale(source: OdometryImage, target: OdometryImage, init_T_sou
     loss = odometry.OdometryLossParams(depth_outlier_trunc=1e6) if colour_only else odometry.OdometryLossParams()
     with open3d_single_thread():
         result = odometry.rgbd_odometry_multi_scale(
-            source.rgbd, target.rgbd, o3c.Tensor(source.intrinsics.K, o3c.float64), o3c.Tensor(init, o3c.float64),
+            source.open3d_rgbd(), target.open3d_rgbd(), o3c.Tensor(source.intrinsics.K, o3c.float64), o3c.Tensor(init, o3c.float64),
             1.0, 6.0, criteria, method, loss)
     return np.linalg.inv(result.transformation.numpy()), result.fitness / valid_depth_fraction(source, 6.0)
 
@@ -183,7 +183,7 @@ def test_threads_sharing_a_new_target_build_its_pyramid_once(real_frames):
 
 def test_an_image_without_its_arrays_falls_back_to_open3ds_call(real_frames):
     a, b = real_frames[0], real_frames[2]
-    bare = [OdometryImage(wrap(*f).rgbd, f[2]) for f in (a, b)]
+    bare = [OdometryImage(wrap(*f).open3d_rgbd(), f[2]) for f in (a, b)]
     out = register(bare[0], bare[1], np.eye(4))
     assert out.ok and not bare[0].pyramids
     assert np.abs(out.T_source_target[:3, 3] - register(wrap(*a), wrap(*b), np.eye(4)).T_source_target[:3, 3]).max() < 1e-3

@@ -29,12 +29,42 @@ _OWN_PYRAMIDS = ("hybrid", "intensity")
 class OdometryImage:
     """An RGB-D image prepared for Open3D at the working resolution."""
 
-    rgbd: Any  # open3d.t.geometry.RGBDImage
+    rgbd: Any  # open3d.t.geometry.RGBDImage; None until something asks for it (`open3d_rgbd`)
     intrinsics: CameraIntrinsics
     rgb: np.ndarray | None = None  # the uint8 colour it was made from (its own copy)
     depth: np.ndarray | None = None  # the depth (metres, NaN invalid) it was made from (its own copy)
     # Its odometry pyramids by (depth_max, depth_outlier_trunc), built on first use (`odometry_pyramid`).
     pyramids: dict[tuple[float, float], Pyramid] = field(default_factory=dict, repr=False, compare=False)
+
+    open3d_depth_image: Any = field(default=None, repr=False, compare=False)  # the depth alone, made on demand
+
+    def open3d_rgbd(self) -> Any:
+        """The Open3D RGB-D image, made on first use: the odometry runs on the pyramids, so only Open3D's own
+        calls (point-to-plane) need it, and making it costs more than a registration's pyramid."""
+        with _PYRAMIDS_LOCK:
+            if self.rgbd is None:
+                import open3d as o3d
+                import open3d.core as o3c
+
+                if self.rgb is None or self.depth is None:
+                    raise ValueError("an odometry image without its Open3D image needs its arrays")
+                colour = np.ascontiguousarray(self.rgb, dtype=np.float32) / np.float32(255.0)
+                self.rgbd = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3c.Tensor(colour)), self._depth_image())
+            return self.rgbd
+
+    def depth_image(self) -> Any:
+        """Depth (metres, 0 invalid) as an Open3D image: the pose graph's information matrices need no colour."""
+        with _PYRAMIDS_LOCK:
+            return self.rgbd.depth if self.rgbd is not None else self._depth_image()
+
+    def _depth_image(self) -> Any:
+        if self.open3d_depth_image is None:
+            import open3d as o3d
+            import open3d.core as o3c
+
+            assert self.depth is not None
+            self.open3d_depth_image = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(depth_or_zero(self.depth))))
+        return self.open3d_depth_image
 
     def pyramid(self, depth_max: float, depth_outlier_trunc: float) -> Pyramid | None:
         """None for an image made without `wrap` (no arrays to build from)."""
@@ -101,21 +131,14 @@ def downsample(rgb: np.ndarray, depth: np.ndarray | None, intrinsics: CameraIntr
 
 
 def wrap(rgb: np.ndarray, depth: np.ndarray, K: CameraIntrinsics) -> OdometryImage:
-    """Colour (uint8) and depth (metres, NaN invalid) as an Open3D RGB-D image."""
-    import open3d as o3d
-    import open3d.core as o3c
-
-    colour = np.ascontiguousarray(rgb, dtype=np.float32) / np.float32(255.0)
-    z = np.ascontiguousarray(depth_or_zero(depth))
-    image = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3c.Tensor(colour)),
-                                     o3d.t.geometry.Image(o3c.Tensor(z)))
-    # Copies, as Open3D's tensors are: the pyramid is built from them later, on first use.
-    return OdometryImage(image, K, np.array(rgb, dtype=np.uint8), np.array(depth, dtype=np.float32))
+    """Colour (uint8) and depth (metres, NaN invalid) as an odometry image; its pyramid and Open3D image are made
+    from copies of them, on first use."""
+    return OdometryImage(None, K, np.array(rgb, dtype=np.uint8), np.array(depth, dtype=np.float32))
 
 
 def valid_depth_fraction(image: OdometryImage, depth_max: float) -> float:
     """The fraction of pixels with usable depth (0 < z <= depth_max); at least one pixel's worth."""
-    z = image.depth if image.depth is not None else image.rgbd.depth.as_tensor().numpy()
+    z = image.depth if image.depth is not None else image.depth_image().as_tensor().numpy()
     valid = int(np.count_nonzero((z > 0) & (z <= depth_max)))  # NaN compares False
     return max(valid, 1) / int(z.size)
 
@@ -148,7 +171,8 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
                 transformation, raw_fitness = multi_scale(source_pyramid, target_pyramid, init, criteria, loss, method)
             else:  # point-to-plane, or an image made without `wrap`: Open3D's own call
                 K = o3c.Tensor(source.intrinsics.K, o3c.float64)
-                result = odometry.rgbd_odometry_multi_scale(source.rgbd, target.rgbd, K, o3c.Tensor(init, o3c.float64),
+                result = odometry.rgbd_odometry_multi_scale(source.open3d_rgbd(), target.open3d_rgbd(), K,
+                                                            o3c.Tensor(init, o3c.float64),
                                                             1.0, float(depth_max), criteria, methods[method], loss)
                 transformation, raw_fitness = result.transformation.numpy().astype(np.float64), float(result.fitness)
     except RuntimeError:  # singular system: too little structure or overlap
@@ -183,6 +207,6 @@ def information_matrix(source: OdometryImage, target: OdometryImage, T_target_so
     K = o3c.Tensor(source.intrinsics.K, o3c.float64)
     T = o3c.Tensor(np.asarray(T_target_source, dtype=np.float64), o3c.float64)
     with open3d_single_thread():
-        info = odometry.compute_odometry_information_matrix(source.rgbd.depth, target.rgbd.depth, K, T,
+        info = odometry.compute_odometry_information_matrix(source.depth_image(), target.depth_image(), K, T,
                                                             float(max_distance), 1.0, float(depth_max))
     return info.numpy().astype(np.float64)
