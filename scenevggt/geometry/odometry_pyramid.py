@@ -78,6 +78,11 @@ def sobel(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return dx.as_tensor().numpy()[..., 0], dy.as_tensor().numpy()[..., 0]
 
 
+def colour_float(rgb: np.ndarray) -> np.ndarray:
+    """uint8 colour as the float32 [0, 1] image Open3D's odometry reads."""
+    return np.ascontiguousarray(rgb, dtype=np.float32) / np.float32(255.0)
+
+
 def _tensor(array: np.ndarray) -> Any:
     """A (rows, cols, channels) float32 Open3D tensor over the array's memory (kept alive by the level)."""
     import open3d.core as o3c
@@ -142,8 +147,7 @@ class Pyramid:
 
                 with np.errstate(invalid="ignore"):
                     depth = np.where((self.depth > 0) & (self.depth < self.depth_max), self.depth, np.nan)
-                colour = np.asarray(self.rgb, dtype=np.float32) / np.float32(255.0)  # as `wrap` gives Open3D
-                intensity = cv2.cvtColor(colour, cv2.COLOR_RGB2GRAY)  # the floats of Open3D's RGBToGray
+                intensity = cv2.cvtColor(colour_float(self.rgb), cv2.COLOR_RGB2GRAY)  # Open3D's RGBToGray floats
                 self.levels.append(_Level(depth.astype(np.float32), intensity, np.asarray(self.K, np.float64)))
             else:
                 finer = self.levels[-1]

@@ -17,10 +17,12 @@ from data_schemas.camera import depth_or_zero
 from data_schemas.records import CameraIntrinsics
 
 from .determinism import open3d_single_thread
-from .odometry_pyramid import Pyramid, multi_scale
+from .odometry_pyramid import Pyramid, colour_float, multi_scale
 
 
-_PYRAMIDS_LOCK = threading.Lock()
+#: Guards what an image makes on first use (pyramids, Open3D images): loop registrations on threads share the
+#: new keyframe.
+_IMAGE_LOCK = threading.Lock()
 #: The methods registered on our own pyramids (`odometry_pyramid`); point-to-plane keeps Open3D's call.
 _OWN_PYRAMIDS = ("hybrid", "intensity")
 
@@ -41,20 +43,20 @@ class OdometryImage:
     def open3d_rgbd(self) -> Any:
         """The Open3D RGB-D image, made on first use: the odometry runs on the pyramids, so only Open3D's own
         calls (point-to-plane) need it, and making it costs more than a registration's pyramid."""
-        with _PYRAMIDS_LOCK:
+        with _IMAGE_LOCK:
             if self.rgbd is None:
                 import open3d as o3d
                 import open3d.core as o3c
 
                 if self.rgb is None or self.depth is None:
                     raise ValueError("an odometry image without its Open3D image needs its arrays")
-                colour = np.ascontiguousarray(self.rgb, dtype=np.float32) / np.float32(255.0)
-                self.rgbd = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3c.Tensor(colour)), self._depth_image())
+                self.rgbd = o3d.t.geometry.RGBDImage(o3d.t.geometry.Image(o3c.Tensor(colour_float(self.rgb))),
+                                                     self._depth_image())
             return self.rgbd
 
     def depth_image(self) -> Any:
         """Depth (metres, 0 invalid) as an Open3D image: the pose graph's information matrices need no colour."""
-        with _PYRAMIDS_LOCK:
+        with _IMAGE_LOCK:
             return self.rgbd.depth if self.rgbd is not None else self._depth_image()
 
     def _depth_image(self) -> Any:
@@ -71,7 +73,7 @@ class OdometryImage:
         if self.rgb is None or self.depth is None:
             return None
         key = (float(depth_max), float(depth_outlier_trunc))
-        with _PYRAMIDS_LOCK:  # loop registrations on threads share the new keyframe
+        with _IMAGE_LOCK:
             if key not in self.pyramids:
                 self.pyramids[key] = Pyramid(self.rgb, self.depth, self.intrinsics.K, *key)
             return self.pyramids[key]
