@@ -19,6 +19,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import subprocess
 import sys
 import tempfile
@@ -126,7 +127,7 @@ def main() -> int:
         smoothed = {**ours, "trajectory": smoothed_poses}
         rows = {"ours (rgbd)": ours, "ours, CCMA-smoothed": smoothed}
         for variant in args.variant:
-            row = run_ours(recording, work, variant.split(","))
+            row = run_ours(recording, work, re.split(r",(?![^\[]*\])", variant))  # not the commas of a [list]
             row.pop("smoothed")
             rows[f"ours {variant}"] = row
         rows["Open3D dense SLAM"] = run_open3d(recording)

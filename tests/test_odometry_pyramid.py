@@ -113,7 +113,7 @@ def _open3d_multi_scale(source: OdometryImage, target: OdometryImage, init_T_sou
 def test_registration_is_open3ds_to_within_its_own_spread(real_frames):
     for (a, b) in zip(real_frames, real_frames[1:]):
         source, target = wrap(*a), wrap(*b)
-        ours = register(source, target, np.eye(4))
+        ours = register(source, target, np.eye(4), subpixel=False)  # Open3D's nearest-pixel finest level
         T, fitness = _open3d_multi_scale(wrap(*a), wrap(*b))
         assert ours.ok and fitness > 0.5
         assert np.abs(ours.T_source_target[:3, 3] - T[:3, 3]).max() < 1e-3  # metres
@@ -124,7 +124,7 @@ def test_registration_is_open3ds_to_within_its_own_spread(real_frames):
 def test_a_one_level_registration_is_open3ds_to_the_bit(real_frames):
     """No pyramid step on the finest level: the same grey, gradients, vertex map, kernel and schedule."""
     for (a, b) in zip(real_frames, real_frames[2:]):
-        ours = register(wrap(*a), wrap(*b), np.eye(4), iterations=(5,))
+        ours = register(wrap(*a), wrap(*b), np.eye(4), iterations=(5,), subpixel=False)
         T, fitness = _open3d_multi_scale(wrap(*a), wrap(*b), levels=(5,))
         assert ours.T_source_target.tobytes() == T.tobytes() and ours.fitness == fitness
 
@@ -186,4 +186,5 @@ def test_an_image_without_its_arrays_falls_back_to_open3ds_call(real_frames):
     bare = [OdometryImage(wrap(*f).open3d_rgbd(), f[2]) for f in (a, b)]
     out = register(bare[0], bare[1], np.eye(4))
     assert out.ok and not bare[0].pyramids
-    assert np.abs(out.T_source_target[:3, 3] - register(wrap(*a), wrap(*b), np.eye(4)).T_source_target[:3, 3]).max() < 1e-3
+    ours = register(wrap(*a), wrap(*b), np.eye(4), subpixel=False)
+    assert np.abs(out.T_source_target[:3, 3] - ours.T_source_target[:3, 3]).max() < 1e-3

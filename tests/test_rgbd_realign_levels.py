@@ -42,9 +42,9 @@ def _track(frames, levels, monkeypatch):
     schedules = []
     original = rgbd_tracker.register
 
-    def recording(source, target, guess, method, iterations, *args):
+    def recording(source, target, guess, method, iterations, *args, **kwargs):
         schedules.append(tuple(iterations))
-        return original(source, target, guess, method, iterations, *args)
+        return original(source, target, guess, method, iterations, *args, **kwargs)
 
     monkeypatch.setattr(rgbd_tracker, "register", recording)
     tracker = KeyframeTracker(tracker_settings(GeometryConfig(rgbd_realign_levels=levels)))

@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from .subpixel_odometry import refine_hybrid, source_points, target_maps
+
 #: Open3D's 5-tap Gaussian of its depth pyramid (PyrDownDepth), by distance from the centre tap.
 _DEPTH_TAPS = (0.375, 0.25, 0.0625)
 
@@ -110,6 +112,10 @@ class _Level:
                 self.tensors[name] = depth.create_vertex_map(self.tensor("K"), float("nan")).as_tensor()
             elif name == "K":
                 self.tensors[name] = o3c.Tensor(self.K, o3c.float64)
+            elif name == "points":  # as a source of the sub-pixel finest level
+                self.tensors[name] = source_points(self.depth, self.intensity, self.K)
+            elif name == "maps":  # as its target
+                self.tensors[name] = target_maps(self.depth, self.intensity)
             else:  # as a target: a gradient ("depth_dx", "intensity_dy", ...), made with its partner
                 plane, _ = name.split("_")
                 dx, dy = sobel(getattr(self, plane))
@@ -159,7 +165,7 @@ class Pyramid:
 
 
 def multi_scale(source: Pyramid, target: Pyramid, init_source_to_target: np.ndarray, criteria: list[Any],
-                loss: Any, method: str = "hybrid") -> tuple[np.ndarray, float]:
+                loss: Any, method: str = "hybrid", subpixel: bool = False) -> tuple[np.ndarray, float]:
     """Open3D's `rgbd_odometry_multi_scale` (depth scale 1, the source's intrinsics; `method` "hybrid" or
     "intensity") on the two pyramids: the source-to-target transformation and the fitness; `criteria` coarse to
     fine. Raises RuntimeError where Open3D does (a singular system)."""
@@ -170,6 +176,13 @@ def multi_scale(source: Pyramid, target: Pyramid, init_source_to_target: np.ndar
     T = o3c.Tensor(np.asarray(init_source_to_target, dtype=np.float64), o3c.float64)
     fitness, rmse = 1.0, 0.0  # Open3D's starting "previous" values
     for i, criterion in enumerate(criteria):
+        if subpixel and method == "hybrid" and i == n - 1:  # the finest level, sampled bilinearly
+            s = source.ready(0, ("points",))
+            t = target.ready(0, ("maps",))
+            refined, fitness = refine_hybrid(s.tensors["points"], t.tensors["maps"], s.K, T.numpy(),
+                                             criterion.max_iteration, loss.depth_outlier_trunc,
+                                             loss.depth_huber_delta, loss.intensity_huber_delta)
+            return refined, float(fitness)
         gradients = ("intensity_dx", "intensity_dy") + (("depth_dx", "depth_dy") if method == "hybrid" else ())
         s = source.ready(n - 1 - i, ("depth", "intensity", "vertex_map", "K"))
         t = target.ready(n - 1 - i, ("depth", "intensity") + gradients)

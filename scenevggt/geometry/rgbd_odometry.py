@@ -80,7 +80,7 @@ class OdometryImage:
 
 
 #: Gauss-Newton iterations per pyramid level, coarse to fine (the measurement behind it: GeometryConfig).
-ITERATIONS = (30, 20, 10, 3)
+ITERATIONS = (30, 20, 10, 6)
 
 #: Depth units of a stored keyframe: 0.2 mm steps (TUM's 5000 per metre), up to 13 m in uint16.
 _STORED_DEPTH_SCALE = 5000.0
@@ -147,8 +147,9 @@ def valid_depth_fraction(image: OdometryImage, depth_max: float) -> float:
 
 def register(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray,
              method: str = "hybrid", iterations: tuple[int, ...] = ITERATIONS, depth_max: float = 6.0,
-             min_fitness: float = 0.3, loss: Any = None) -> OdometryOutcome:
-    """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess.
+             min_fitness: float = 0.3, loss: Any = None, subpixel: bool = True) -> OdometryOutcome:
+    """Pose of `target` in `source` by multi-scale RGB-D odometry, starting from the given guess; `subpixel`:
+    the hybrid method's finest level samples bilinearly (`subpixel_odometry`) instead of Open3D's nearest pixel.
 
     The fitness is the inlier fraction of the source's pixels WITH depth (Open3D counts inliers over all
     pixels): a Kinect that loses the far wall and dark surfaces delivers depth on maybe 40 % of the image,
@@ -170,7 +171,8 @@ def register(source: OdometryImage, target: OdometryImage, init_T_source_target:
             if source_pyramid is not None and target_pyramid is not None:
                 # Open3D's algorithm, on the pyramids each image keeps (`odometry_pyramid`): repeatable, and
                 # built once per image
-                transformation, raw_fitness = multi_scale(source_pyramid, target_pyramid, init, criteria, loss, method)
+                transformation, raw_fitness = multi_scale(source_pyramid, target_pyramid, init, criteria, loss, method,
+                                                          subpixel)
             else:  # point-to-plane, or an image made without `wrap`: Open3D's own call
                 K = o3c.Tensor(source.intrinsics.K, o3c.float64)
                 result = odometry.rgbd_odometry_multi_scale(source.open3d_rgbd(), target.open3d_rgbd(), K,

@@ -33,6 +33,7 @@ from .rolling_shutter import global_shutter_colour, shear_px
 @dataclass(frozen=True)
 class TrackerSettings:
     method: str = "hybrid"
+    subpixel: bool = True  # the finest level samples bilinearly (`subpixel_odometry`)
     iterations: tuple[int, ...] = ITERATIONS
     depth_max: float = 6.0
     min_fitness: float = 0.3  # below: the registration failed
@@ -161,7 +162,8 @@ class KeyframeTracker:
     def _register(self, source: OdometryImage, target: OdometryImage, guess: np.ndarray,
                   levels: int = 0) -> tuple[np.ndarray | None, float]:
         iterations = self.s.iterations[-levels:] if levels else self.s.iterations
-        out = register(source, target, guess, self.s.method, iterations, self.s.depth_max, self.s.min_fitness)
+        out = register(source, target, guess, self.s.method, iterations, self.s.depth_max, self.s.min_fitness,
+                       subpixel=self.s.subpixel)
         return (out.T_source_target if out.ok else None), out.fitness
 
     def _align(self, source: tuple[OdometryImage, np.ndarray], target: OdometryImage,
