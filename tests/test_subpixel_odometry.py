@@ -11,15 +11,17 @@ from converters.synthetic.config import SynthConfig
 from converters.synthetic.generate import iter_synthetic_frames
 from data_schemas.transforms import rotation_angle
 from scenevggt.geometry.rgbd_odometry import register, wrap
+from scenevggt.geometry.rgbd_tracker import reject_depth_edges
 from scenevggt.geometry.subpixel_odometry import refine_hybrid, source_points, target_maps
 
 
 @pytest.fixture(scope="module")
 def ideal_frames():
-    """The first frames of the built-in scene with an ideal sensor (exact depth, no blur, a global shutter)."""
+    """The first frames of the built-in scene with an ideal sensor (exact depth, no blur, a global shutter), their
+    depth edges dropped as the tracker drops them (a bilinear lookup across an edge mixes two surfaces)."""
     frames = []
     for f in iter_synthetic_frames(SynthConfig(width=320, height=240), threads=1):
-        frames.append((f.rgb, f.depth, f.intrinsics, f.T_world_camera))
+        frames.append((f.rgb, reject_depth_edges(f.depth, 0.05), f.intrinsics, f.T_world_camera))
         if len(frames) == 13:
             break
     return frames
@@ -40,10 +42,10 @@ def _errors(frames, subpixel: bool) -> tuple[np.ndarray, np.ndarray]:
 def test_bilinear_finest_level_is_several_times_closer_to_the_truth(ideal_frames):
     nearest_t, nearest_r = _errors(ideal_frames, subpixel=False)
     ours_t, ours_r = _errors(ideal_frames, subpixel=True)
-    # measured (medians of 12 pairs): rotation 0.118 -> 0.0082 deg, translation 4.3 -> 0.76 mm; rotation closer on all
-    assert np.median(ours_r) < 0.25 * np.median(nearest_r) and np.median(ours_r) < 0.02
-    assert np.median(ours_t) < 0.5 * np.median(nearest_t) and np.median(ours_t) < 0.0015
-    assert (ours_r < nearest_r).mean() >= 0.9
+    # measured (medians of 12 pairs): rotation 0.115 -> 0.0049 deg, translation 5.6 -> 0.33 mm; both closer on all
+    assert np.median(ours_r) < 0.1 * np.median(nearest_r) and np.median(ours_r) < 0.01
+    assert np.median(ours_t) < 0.2 * np.median(nearest_t) and np.median(ours_t) < 0.001
+    assert (ours_r < nearest_r).mean() >= 0.9 and (ours_t < nearest_t).mean() >= 0.9
 
 
 def test_from_a_nudged_pose_it_lands_nearer_the_truth_than_the_nearest_pixel_kernel(ideal_frames):
@@ -68,9 +70,9 @@ def test_from_a_nudged_pose_it_lands_nearer_the_truth_than_the_nearest_pixel_ker
 
     ours, theirs = error(np.linalg.inv(T)), error(nearest.T_source_target)
     assert fitness > 0.5 and nearest.ok
-    # measured: 1.9 mm and 0.007 deg against 9.4 mm and 0.118 deg
-    assert ours[0] < 2.5e-3 and ours[1] < 0.02
-    assert ours[0] < theirs[0] and ours[1] < 0.5 * theirs[1]
+    # measured: 0.35 mm and 0.0057 deg against 5.4 mm and 0.091 deg
+    assert ours[0] < 1e-3 and ours[1] < 0.012
+    assert ours[0] < 0.2 * theirs[0] and ours[1] < 0.2 * theirs[1]
 
 
 def test_same_bytes_every_time_and_on_threads(ideal_frames):
