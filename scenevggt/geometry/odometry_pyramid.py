@@ -13,7 +13,8 @@ the Sobel gradients Open3D's own kernel (the same bytes wherever the buffers lie
 OpenCV's (Open3D's filter to a float rounding), and the edge-preserving depth reduction Open3D's kernel written
 out (`pyrdown_depth`). The Gauss-Newton loop calls Open3D's one-iteration kernels
 (`compute_odometry_result_hybrid`, `..._intensity`) with Open3D's schedule and early exit. So the finest level
-is Open3D's to the bit, the coarser ones to a rounding, and the answer is the same every time.
+is Open3D's to the bit, the coarser ones to a rounding, and the answer is the same every time. With `subpixel`
+(the tracker's default) the hybrid method's finest level is ours instead, sampled bilinearly (`subpixel_odometry`).
 """
 
 from __future__ import annotations
@@ -168,7 +169,8 @@ def multi_scale(source: Pyramid, target: Pyramid, init_source_to_target: np.ndar
                 loss: Any, method: str = "hybrid", subpixel: bool = False) -> tuple[np.ndarray, float]:
     """Open3D's `rgbd_odometry_multi_scale` (depth scale 1, the source's intrinsics; `method` "hybrid" or
     "intensity") on the two pyramids: the source-to-target transformation and the fitness; `criteria` coarse to
-    fine. Raises RuntimeError where Open3D does (a singular system)."""
+    fine. `subpixel`: the hybrid finest level runs `refine_hybrid` for up to its criterion's iterations (with its
+    own step-size exit). Raises RuntimeError where Open3D does (a singular system)."""
     import open3d.core as o3c
     from open3d.t.pipelines import odometry
 

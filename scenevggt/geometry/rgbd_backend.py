@@ -30,7 +30,8 @@ from .sensor_depth import depth_confidence, depth_on_colour_grid, device_confide
 
 
 def tracker_settings(cfg: GeometryConfig) -> TrackerSettings:
-    return TrackerSettings(method=cfg.rgbd_method, subpixel=cfg.rgbd_subpixel, iterations=cfg.rgbd_iterations, depth_max=cfg.rgbd_depth_max,
+    return TrackerSettings(method=cfg.rgbd_method, subpixel=cfg.rgbd_subpixel, iterations=cfg.rgbd_iterations,
+                           depth_max=cfg.rgbd_depth_max,
                            min_fitness=cfg.rgbd_min_fitness, renew_overlap=cfg.rgbd_renew_overlap,
                            keyframe_angle_deg=cfg.rgbd_keyframe_angle_deg,
                            keyframe_distance_m=cfg.rgbd_keyframe_distance_m,

@@ -64,8 +64,9 @@ class TargetMaps:
 
 
 def source_points(depth: np.ndarray, grey: np.ndarray, K: np.ndarray) -> SourcePoints:
+    """From a pyramid level's float32 depth (NaN invalid), grey and intrinsics."""
     rows, cols = depth.shape
-    keep = np.isfinite(depth) & (depth > 0)
+    keep = np.isfinite(depth)
     keep[0::2, 1::2] = False  # every other pixel, as a checkerboard: half the work, the same image support
     keep[1::2, 0::2] = False
     v, u = np.nonzero(keep)
@@ -85,6 +86,7 @@ def source_points(depth: np.ndarray, grey: np.ndarray, K: np.ndarray) -> SourceP
 
 
 def target_maps(depth: np.ndarray, grey: np.ndarray) -> TargetMaps:
+    """From a pyramid level's float32 depth (NaN invalid, as `odometry_pyramid` clips it) and grey."""
     import cv2
 
     def gradients(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -92,8 +94,7 @@ def target_maps(depth: np.ndarray, grey: np.ndarray) -> TargetMaps:
         dy = cv2.Sobel(image, cv2.CV_32F, 0, 1, ksize=3, scale=0.125, borderType=cv2.BORDER_REPLICATE)
         return dx, dy
 
-    depth = np.where(np.isfinite(depth) & (depth > 0), depth, np.float32(np.nan)).astype(np.float32)
-    gx, gy = gradients(grey.astype(np.float32))
+    gx, gy = gradients(grey)
     dx, dy = gradients(depth)  # NaN spreads to the neighbours of a hole
     valid = np.isfinite(depth) & np.isfinite(dx) & np.isfinite(dy)
     zero = np.float32(0)
