@@ -7,7 +7,9 @@ Ours: the folder converted with the defaults (`scenevggt convert tum`), replayed
 KinectFusion-style pipeline (`open3d.t.pipelines.slam`: point-to-plane ICP against a raycast of a TSDF
 voxel-block grid, the settings of Open3D's reconstruction example) on the same frames (colour frames with
 depth, from the converted file), timed over decoding + tracking + integration + raycasting. Ours is
-scored on its raw poses and on the CCMA-smoothed ones it publishes beside them; each `--variant` (config
+scored on its raw poses (as emitted, block by block), on the CCMA-smoothed ones it publishes beside them,
+and on its final trajectory (the raw poses after the pose graph's later loop closures, written after the
+last block: what a TUM-style evaluation of a SLAM system's saved trajectory scores); each `--variant` (config
 settings, as `--set` takes them, comma-separated) adds a row of ours replayed with them. All are
 evaluated by `scenevggt.eval` (evo's algorithms) against the sequence's ground truth. The machine may be
 shared: absolute frames/s are noisy, their ratio within one run is what counts.
@@ -60,6 +62,7 @@ def run_ours(recording: Path, work: Path, sets: list[str] | None = None) -> dict
     wall = time.perf_counter() - t0
     diags = [m.message for m in McapFile(out).messages([T.DIAGNOSTICS])]
     return {"trajectory": load_trajectory(out, "raw"), "smoothed": load_trajectory(out, "smoothed"),
+            "final": load_trajectory(out, "final"),
             "frames": summary.frames_processed, "wall_s": wall,
             "failures": int(diags[-1].get("geometry.odometry_failures", 0)) if diags else 0,
             "colour_only": sum(len(d.get("geometry.colour_only_frames", [])) for d in diags)}
@@ -123,13 +126,15 @@ def main() -> int:
                        check=True, stdout=subprocess.DEVNULL, env={**os.environ, "PYTHONPATH": str(REPO)})
         gt = load_trajectory(recording, "gt")
         ours = run_ours(recording, work)
-        smoothed_poses = ours.pop("smoothed")
-        smoothed = {**ours, "trajectory": smoothed_poses}
-        rows = {"ours (rgbd)": ours, "ours, CCMA-smoothed": smoothed}
+        smoothed_poses, final_poses = ours.pop("smoothed"), ours.pop("final")
+        rows = {"ours (rgbd)": ours, "ours, CCMA-smoothed": {**ours, "trajectory": smoothed_poses},
+                "ours, final trajectory": {**ours, "trajectory": final_poses}}
         for variant in args.variant:
             row = run_ours(recording, work, re.split(r",(?![^\[]*\])", variant))  # not the commas of a [list]
+            variant_final = row.pop("final")
             row.pop("smoothed")
             rows[f"ours {variant}"] = row
+            rows[f"ours {variant}, final"] = {**row, "trajectory": variant_final}
         rows["Open3D dense SLAM"] = run_open3d(recording)
     report = {"sequence": str(args.sequence), "machine": platform.processor() or platform.machine(),
               "cpus": os.cpu_count(), "rows": {}}

@@ -9,7 +9,8 @@ For viewers (`viewer_frames`; the README's "Foxglove" section draws the tree): T
 first frame's TF; per block TRAJECTORY_RAW / _SMOOTHED / _GT (the path so far) and, every
 MAP_EVERY_BLOCKS blocks, MAP_ACCUMULATED; after the last block MAP_ACCUMULATED again, TF_GROUNDTRUTH
 and POSE_ERROR (these two are stamped with the first frame's and each frame's time, written last because
-the fit needs the whole run).
+the fit needs the whole run), and POSE_FINAL per frame with TRAJECTORY_FINAL once (the poses as the
+pipeline's last state has them: a pose graph may have moved them after they were emitted).
 
 Objects in the 3D scene: one entity `object/<id>` per object (a box plus a billboard label) in the world
 frame, coloured by state: RECENT green, RETAINED amber. An object that turns REMOVED, or that no longer
@@ -52,7 +53,7 @@ SMALL_OBJECT_M = 0.5
 PER_FRAME_TOPICS = (T.TF_STATIC, T.TF, T.POSE_RAW, T.POSE_SMOOTHED, T.OUT_INSTANCE_IMAGE)
 PER_BLOCK_TOPICS = (T.MAP_POINTS, T.OBJECTS_SCENE, T.OBJECT_STATES, T.CHANGE_EVENTS, T.SEATS, T.DIAGNOSTICS,
                     T.TRAJECTORY_RAW, T.TRAJECTORY_SMOOTHED, T.TRAJECTORY_GT, T.MAP_ACCUMULATED)
-FINAL_TOPICS = (T.TF_GROUNDTRUTH, T.POSE_ERROR)
+FINAL_TOPICS = (T.TF_GROUNDTRUTH, T.POSE_ERROR, T.POSE_FINAL, T.TRAJECTORY_FINAL)
 OUTPUT_TOPICS = PER_FRAME_TOPICS + PER_BLOCK_TOPICS + FINAL_TOPICS
 
 
@@ -146,9 +147,10 @@ class ViewerChannels:
         return [(t, self.raw_by_time[t], self.gt_by_time[t]) for t in sorted(self.raw_by_time) if t in self.gt_by_time]
 
     def final_messages(self, topics: set[str] | None, T_world_gtworld: np.ndarray | None = None,
-                       errors: Sequence[tuple[int, float, float]] = ()) -> list[tuple[str, Any, int]]:
-        """After the last block: the accumulated map if not just sent, and the ground-truth fit when given
-        (`errors`: time, translation m, rotation deg per frame)."""
+                       errors: Sequence[tuple[int, float, float]] = (),
+                       final_poses: Sequence[tuple[int, np.ndarray]] = ()) -> list[tuple[str, Any, int]]:
+        """After the last block: the accumulated map if not just sent, the ground-truth fit when given
+        (`errors`: time, translation m, rotation deg per frame), and the final poses (time, T_world_camera)."""
         out: list[tuple[str, Any, int]] = []
         if self.first_ns is None or self.last_ns is None:  # no frame yet (both are set by the first one)
             return out
@@ -160,6 +162,13 @@ class ViewerChannels:
             for t, trans, rot in errors:
                 out.append((T.POSE_ERROR, {"timestamp_ns": int(t), "translation_m": float(trans),
                                            "rotation_deg": float(rot)}, int(t)))
+        path = TrajectoryEncoder(T.WORLD_FRAME)
+        for t, pose in final_poses:
+            path.add(pose)
+            if _enabled(T.POSE_FINAL, topics):
+                out.append((T.POSE_FINAL, pose_in_frame(int(t), T.WORLD_FRAME, pose), int(t)))
+        if path.poses and _enabled(T.TRAJECTORY_FINAL, topics):
+            out.append((T.TRAJECTORY_FINAL, path.message(self.last_ns), self.last_ns))
         return out
 
 

@@ -25,6 +25,9 @@ GT_SEATS = "/groundtruth/seats"
 # --- output side (replay) ---------------------------------------------------------------------------
 POSE_RAW = "/scenevggt/pose/raw"
 POSE_SMOOTHED = "/scenevggt/pose/smoothed"
+# per frame, written after the last block: the raw pose as the backend's last state has it (a pose graph's
+# later loop closures moved the keyframe it hangs from); what a TUM-style evaluation of the whole run compares
+POSE_FINAL = "/scenevggt/pose/final"
 TF = "/tf"
 OUT_INSTANCE_IMAGE = "/scenevggt/instances/image"
 MAP_POINTS = "/scenevggt/map/points"
@@ -39,6 +42,7 @@ TF_GROUNDTRUTH = "/scenevggt/tf_groundtruth"  # once, at the first frame time: w
 TRAJECTORY_RAW = "/scenevggt/trajectory/raw"  # the path so far, per block
 TRAJECTORY_SMOOTHED = "/scenevggt/trajectory/smoothed"
 TRAJECTORY_GT = "/scenevggt/trajectory/groundtruth"
+TRAJECTORY_FINAL = "/scenevggt/trajectory/final"  # once, after the last block: the whole final path
 POSE_ERROR = "/scenevggt/pose/error"  # per frame, raw pose vs ground truth after the SE3 fit
 MAP_ACCUMULATED = "/scenevggt/map/accumulated"  # the whole map so far, bounded, every N blocks and at the end
 
@@ -93,6 +97,7 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(GT_SEATS, "scenevggt.SeatAnswers", _JSON),
         TopicSpec(POSE_RAW, "foxglove.PoseInFrame", _PB),
         TopicSpec(POSE_SMOOTHED, "foxglove.PoseInFrame", _PB),
+        TopicSpec(POSE_FINAL, "foxglove.PoseInFrame", _PB),
         TopicSpec(TF, "foxglove.FrameTransforms", _PB),
         TopicSpec(OUT_INSTANCE_IMAGE, "foxglove.RawImage", _PB),
         TopicSpec(MAP_POINTS, "foxglove.PointCloud", _PB),
@@ -106,6 +111,7 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(TRAJECTORY_RAW, "foxglove.PosesInFrame", _PB),
         TopicSpec(TRAJECTORY_SMOOTHED, "foxglove.PosesInFrame", _PB),
         TopicSpec(TRAJECTORY_GT, "foxglove.PosesInFrame", _PB),
+        TopicSpec(TRAJECTORY_FINAL, "foxglove.PosesInFrame", _PB),
         TopicSpec(POSE_ERROR, "scenevggt.PoseError", _JSON),
         TopicSpec(MAP_ACCUMULATED, "foxglove.PointCloud", _PB),
     ]

@@ -32,6 +32,10 @@ def test_demo_end_to_end(tmp_path, capsys, assert_valid_mcap):
     expected, _, _ = evaluate(out, scene, EvalOptions(alignment="se3", pose="smoothed"))
     assert abs(float(smoothed.group(1)) - expected["ate_rmse"]) < 1e-6  # the smoothed channel, not the raw one again
     assert float(smoothed.group(2)) < float(smoothed.group(3))  # smoothing takes out frame-to-frame jitter
+    final = re.search(r"ATE of the final trajectory \(se3[^)]*\): RMSE ([0-9.]+) m", text)
+    assert final, text
+    expected, _, _ = evaluate(out, scene, EvalOptions(alignment="se3", pose="final"))
+    assert abs(float(final.group(1)) - expected["ate_rmse"]) < 1e-6 and expected["ate_rmse"] < 0.006
     assert "objects:" in text and "90 frames" in text and "sensor ideal, masks exact" in text
     assert re.search(r"free seats: agreement [0-9.]+ .*precision [0-9.]+ \(safety.*recall [0-9.]+ \(usefulness", text)
     assert re.search(r"\d+ free seats? of \d+ known", text) and re.search(r"(free|occupied) chair [0-9.]+ m", text), text

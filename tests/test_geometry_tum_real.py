@@ -2,7 +2,8 @@
 
 Three depth images are taken out of the TUM lists, as the sensor drops them in the full sequence (29 of
 723): the converter keeps those colour frames colour-only, the replay tracks them and lists them in its
-diagnostics. Recorded on this fixture (issue 11): ATE SE3 0.0220 m, RPE rotation 0.539 deg/frame with every
+diagnostics. Recorded on this fixture (issue 11): ATE SE3 0.0220 m (the final trajectory, after the pose graph's
+later loop closures: 0.0170 m), RPE rotation 0.539 deg/frame with every
 odometry level sampled bilinearly (0.0218 m, 0.609 deg with the finest only; 0.0331 m on Open3D's nearest pixel,
 repeatable; 0.0325 m, 0.61 deg with depth
 registered 1:1, the frames undistorted, the 6 cm jump gate and a block's frames re-anchored after a loop closure
@@ -70,6 +71,10 @@ def test_ate_on_real_kinect_data(rpy):
     assert report["ate_rmse"] < 0.09, report["ate_rmse"]
     assert report["rpe_rot_rmse_deg"] < 1.5, report["rpe_rot_rmse_deg"]
     assert np.isfinite(report["ate_rot_rmse_deg"])
+    final = report["final"]  # the pose graph's last state: loops closed after a block left move it too
+    print(f"fr1/rpy first 90, final trajectory: ATE SE3 {final['ate_rmse']:.4f} m")
+    assert final["pairs"] == 90 and final["ate_rmse"] < 0.04, final["ate_rmse"]
+    assert final["ate_rmse"] < report["ate_rmse"]  # measured 0.0170 against 0.0220 m
 
 
 def test_replay_of_real_data_matches_its_recorded_golden(rpy, tmp_path):

@@ -63,6 +63,12 @@ def test_a_loop_edge_pulls_the_drifted_keyframe_back(room):
     assert before_m > 0.02 and before_deg > 0.79
     assert after_m < before_m / 2 and after_deg < before_deg / 2
     assert _error(corrected[0], truth[0])[0] < 1e-9  # the oldest keyframe is the fixed reference
+    # The final state holds every keyframe where the optimisation put it: B, added before the loop closed and
+    # never returned by `add` again, moved too (a frame hanging from it moves with it in the final trajectory).
+    final = graph.final_poses()
+    assert sorted(final) == [0, 1, 2]
+    np.testing.assert_array_equal(final[2], corrected[2])
+    assert _error(final[1], truth[1])[0] < _error(corrected[1], truth[1])[0] / 2
 
 
 def test_no_loop_is_closed_against_an_unrelated_view(room):
@@ -85,6 +91,10 @@ def test_the_graph_holds_a_bounded_window(room):
     for key in range(12):
         graph.add(key, image, yawed_view(0.2 * key, 0.002 * key), never, tracked_from=key - 1 if key else None)
     assert [n.key for n in graph.nodes] == list(range(7, 12))
+    # the trimmed keyframes keep the pose they left with (poses only: 128 bytes each, no image)
+    assert sorted(graph.retired) == list(range(7)) and sorted(graph.final_poses()) == list(range(12))
+    for key in range(12):
+        np.testing.assert_array_equal(graph.final_poses()[key], yawed_view(0.2 * key, 0.002 * key))
     assert graph.nbytes == 5 * 160 * 120 * 5  # uint8 colour + uint16 depth per pixel
     assert all(e.source >= 7 and e.target >= 7 for e in graph.edges) and len(graph.edges) == 4
     assert sum(n.live is not None for n in graph.nodes) == 1  # only the newest keeps its Open3D image

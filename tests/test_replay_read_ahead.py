@@ -76,6 +76,7 @@ class WithoutAnnouncements:
     def __init__(self, config: PipelineConfig) -> None:
         self._pipeline = SceneVGGTPipeline(config)
         self.push, self.finish, self.close = self._pipeline.push, self._pipeline.finish, self._pipeline.close
+        self.final_trajectory = self._pipeline.final_trajectory
 
 
 def _deterministic(path):

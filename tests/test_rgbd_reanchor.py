@@ -14,32 +14,7 @@ from scenevggt.geometry.rgbd_odometry import StoredImage
 from scenevggt.geometry.rgbd_backend import RGBDBackend
 from scenevggt.geometry.rgbd_tracker import KeyframeTracker, TrackedFrame, TrackerSettings, reanchored
 from scenevggt.testing.toy_scene import toy_frames
-
-
-def _pose(x: float, yaw_deg: float = 0.0) -> np.ndarray:
-    a = np.radians(yaw_deg)
-    T = np.eye(4)
-    T[:3, :3] = [[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]
-    T[0, 3] = x
-    return T
-
-
-class _ScriptedTracker:
-    """Frames 0-3 hang from keyframe 1, frame 4 makes keyframe 2 and the graph moves keyframe 1 by 5 cm."""
-
-    def __init__(self, backend: RGBDBackend) -> None:
-        self.graph = backend.tracker.graph
-        self.n = 0
-
-    def __call__(self, rgb, depth, K, t_colour_ns, t_depth_ns=None, readout_s=0.0) -> TrackedFrame:
-        i, self.n = self.n, self.n + 1
-        pose = _pose(0.01 * i, 2.0 * i)
-        if i == 4:
-            self.graph.optimisations += 1
-            self.graph.optimised = {1: _pose(0.05), 2: pose}
-        key = 1 if i < 4 else 2
-        anchor = np.eye(4) if key == 1 else pose
-        return TrackedFrame(pose, "tracked", 1.0, key, np.linalg.inv(anchor) @ pose)
+from scripted_tracking import ScriptedTracker as _ScriptedTracker, yaw_pose as _pose
 
 
 @pytest.fixture(scope="module")

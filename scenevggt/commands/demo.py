@@ -121,6 +121,9 @@ def run(args: argparse.Namespace) -> int:
             smooth_ate, smooth_rpe = _se3_errors(output, scene, "smoothed")
             print(f"ATE of the CCMA-smoothed poses (se3): RMSE {smooth_ate:.6f} m, "
                   f"RPE {smooth_rpe * 1000:.1f} mm/frame (raw {raw_rpe * 1000:.1f})")
+            final_ate, _ = _se3_errors(output, scene, "final")
+            print(f"ATE of the final trajectory (se3; the raw poses after the pose graph's later loop closures): "
+                  f"RMSE {final_ate:.6f} m")
         if args.segmenter != "none":
             from scenevggt.eval.seat_answers_file import answer_at, format_answer
 
@@ -137,7 +140,8 @@ def run(args: argparse.Namespace) -> int:
 
 def _se3_errors(output: Path, scene: Path, pose: str) -> tuple[float, float]:
     """ATE and RPE (metres, RMSE) of a pose channel without scale; raw: the backend's poses, which the map is built
-    with; smoothed: what the paper's CCMA step makes of them. The trajectory alone: the objects were scored above."""
+    with; smoothed: what the paper's CCMA step makes of them; final: the raw poses as the pose graph's last state has
+    them. The trajectory alone: the objects were scored above."""
     from scenevggt.eval.ate import compute_ate, compute_rpe
     from scenevggt.eval.trajectory_io import load_trajectory
 

@@ -16,8 +16,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-diff", type=float, default=0.01,
                         help="max timestamp difference for association, s (default 0.01, evo's default)")
     parser.add_argument("--offset", type=float, default=0.0, help="time offset added to the estimate, s")
-    parser.add_argument("--pose", choices=["raw", "smoothed"], default="raw",
-                        help="estimated pose channel (default raw: the backend poses the map is built with)")
+    parser.add_argument("--pose", choices=["raw", "smoothed", "final"], default="raw",
+                        help="estimated pose channel (default raw: the backend poses the map is built with, as "
+                             "emitted; final: as the pose graph's last state has them, also reported beside raw)")
     parser.add_argument("--rpe-delta", type=int, default=1, help="RPE frame delta (default 1)")
     parser.add_argument("--recon", action="store_true", help="reconstruction accuracy / completion / Chamfer")
     parser.add_argument("--recon-stride", type=int, default=2, help="GT depth pixel stride (default 2)")
@@ -40,6 +41,12 @@ def format_report(r: dict) -> str:
              f"mean {r['rpe_trans_mean']:.6f}, max {r['rpe_trans_max']:.6f}",
              f"rotation: ATE RMSE {r['ate_rot_rmse_deg']:.4f} deg (max {r['ate_rot_max_deg']:.4f}), "
              f"RPE RMSE {r['rpe_rot_rmse_deg']:.4f} deg per {r['rpe_delta_frames']} frame"]
+    if "final" in r:
+        f = r["final"]
+        lines.append(f"final trajectory (the raw poses after the run's later loop closures): ATE RMSE "
+                     f"{f['ate_rmse']:.6f} m (scale {f['scale']:.6f}, max {f['ate_max']:.6f}), RPE "
+                     f"{f['rpe_trans_rmse']:.6f} m, rotation ATE {f['ate_rot_rmse_deg']:.4f} deg, RPE "
+                     f"{f['rpe_rot_rmse_deg']:.4f} deg")
     lines += [f"warning: {w}" for w in r.get("warnings", [])]
     if "alignment_warning" in r:
         lines.append(f"warning: {r['alignment_warning']}")

@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
         skips = read_skip_list(args.reproduce)  # a clear error before the pipeline is built
         config, pipeline = _pipeline(args)
         with BlockResultFile(args.output, output_metadata(config, pipeline, "reproduce", args.reproduce),
-                             force=args.force) as out:
+                             force=args.force, final_poses=getattr(pipeline, "final_trajectory", None)) as out:
             fed = replay_with_skips(args.reproduce, pipeline, out.write, skips)
         print(f"live --reproduce: fed {fed} frames ({len(skips)} skipped as recorded), {out.results} block results "
               f"-> {args.output}", file=sys.stderr)
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     config, pipeline = _pipeline(args)
     source = open_source_from_args(args)
     with BlockResultFile(args.output, output_metadata(config, pipeline, "live", args.record),
-                         force=args.force) as out:
+                         force=args.force, final_poses=getattr(pipeline, "final_trajectory", None)) as out:
         report = run_live(source, pipeline, out.write, record=options if args.record else None,
                           codec=options.codec, calibration_file=options.calibration_file,
                           duration_s=options.duration_s, status=options.status)

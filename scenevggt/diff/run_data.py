@@ -16,13 +16,13 @@ from data_schemas.reader import McapFile
 from data_schemas.records import ChangeEvent, ObjectState, SeatAnswer
 from data_schemas.timeline import OUTPUT_TOPICS, ObjectTimeline
 
-POSE_TOPICS = (T.POSE_RAW, T.POSE_SMOOTHED)
+POSE_TOPICS = (T.POSE_RAW, T.POSE_SMOOTHED, T.POSE_FINAL)
 # channels compared through their meaning (poses, objects, ...), or derived from another compared one
-SEMANTIC_TOPICS = {T.POSE_RAW, T.POSE_SMOOTHED, T.TF, T.MAP_POINTS, T.OBJECT_STATES, T.OBJECTS_SCENE,
+SEMANTIC_TOPICS = {T.POSE_RAW, T.POSE_SMOOTHED, T.POSE_FINAL, T.TF, T.MAP_POINTS, T.OBJECT_STATES, T.OBJECTS_SCENE,
                    T.CHANGE_EVENTS, T.SEATS, T.OUT_INSTANCE_IMAGE,
                    # the viewer channels are derived from the poses and the map points
                    T.TF_STATIC, T.TF_GROUNDTRUTH, T.TRAJECTORY_RAW, T.TRAJECTORY_SMOOTHED, T.TRAJECTORY_GT,
-                   T.POSE_ERROR, T.MAP_ACCUMULATED}
+                   T.TRAJECTORY_FINAL, T.POSE_ERROR, T.MAP_ACCUMULATED}
 
 
 @dataclass

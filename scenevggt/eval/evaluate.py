@@ -15,6 +15,7 @@ from .alignment import Alignment
 from .ate import AteResult, compute_ate, compute_rpe
 from .conditioning import alignment_conditioning, anchor_on_first_pose
 from .objects import evaluate_objects
+from .trajectory import Trajectory
 from .trajectory_io import load_trajectory
 
 
@@ -23,7 +24,7 @@ class EvalOptions:
     alignment: str = "sim3"
     max_diff: float = 0.01
     offset: float = 0.0
-    pose: str = "raw"  # which estimated pose channel of an MCAP
+    pose: str = "raw"  # which estimated pose channel of an MCAP (raw / smoothed / final)
     rpe_delta: int = 1
     recon: bool = False
     recon_stride: int = 2
@@ -67,6 +68,20 @@ def object_alignment(alignment: str, ate: AteResult, metric: bool, ill_condition
     return align_positions(ate.estimate_raw_positions, ate.reference.positions, "se3")
 
 
+def _trajectory_metrics(gt: Trajectory, est: Trajectory, options: EvalOptions) -> tuple[AteResult, dict[str, Any]]:
+    ate = compute_ate(gt, est, options.alignment, options.max_diff, options.offset)
+    rpe = compute_rpe(ate.reference, ate.estimate, options.rpe_delta)
+    return ate, {
+        "alignment": options.alignment, "scale": ate.alignment.scale, "max_diff_s": options.max_diff,
+        "pairs": ate.pairs, "estimate_poses": ate.estimate_poses,
+        **{f"ate_{k}": v for k, v in ate.stats.items() if k != "sse"},
+        "rpe_delta_frames": rpe.delta, "rpe_pairs": rpe.pairs,
+        **{f"rpe_trans_{k}": v for k, v in rpe.stats.items() if k != "sse"},
+        **{f"ate_rot_{k}_deg": v for k, v in ate.rotation_stats.items() if k != "sse"},
+        **{f"rpe_rot_{k}_deg": v for k, v in rpe.rotation_stats.items() if k != "sse"},
+    }
+
+
 def _is_mcap(path: Path) -> bool:
     return path.suffix.lower() not in (".txt", ".tum", ".csv")
 
@@ -78,23 +93,18 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
     est_path, gt_path = Path(estimate), Path(ground_truth)
     est = load_trajectory(est_path, options.pose)
     gt = load_trajectory(gt_path, "gt")
-    ate = compute_ate(gt, est, options.alignment, options.max_diff, options.offset)
-    rpe = compute_rpe(ate.reference, ate.estimate, options.rpe_delta)
+    ate, trajectory = _trajectory_metrics(gt, est, options)
     report: dict[str, Any] = {
         "estimate": str(est_path), "ground_truth": str(gt_path), "pose_channel": options.pose,
-        "alignment": options.alignment, "scale": ate.alignment.scale, "max_diff_s": options.max_diff,
-        "pairs": ate.pairs, "estimate_poses": ate.estimate_poses, "reference_poses": len(gt),
-        **{f"ate_{k}": v for k, v in ate.stats.items() if k != "sse"},
-        "rpe_delta_frames": rpe.delta, "rpe_pairs": rpe.pairs,
-        **{f"rpe_trans_{k}": v for k, v in rpe.stats.items() if k != "sse"},
-        **{f"ate_rot_{k}_deg": v for k, v in ate.rotation_stats.items() if k != "sse"},
-        **{f"rpe_rot_{k}_deg": v for k, v in rpe.rotation_stats.items() if k != "sse"},
-        "warnings": [],
+        "reference_poses": len(gt), **trajectory, "warnings": [],
     }
     metric = _is_mcap(gt_path) and T.DEPTH_IMAGE in McapFile(gt_path).topics()
     warning = scale_warning(options.alignment, ate.alignment.scale, metric)
     if warning:
         report["warnings"].append(warning)
+    if options.pose == "raw" and _is_mcap(est_path) and T.POSE_FINAL in McapFile(est_path).topics():
+        # the same metrics of the final trajectory, beside the raw poses the map and the objects were made with
+        report["final"] = _trajectory_metrics(gt, load_trajectory(est_path, "final"), options)[1]
     conditioning = alignment_conditioning(ate.reference.positions, ate.stats["rmse"], options.alignment)
     if conditioning.ill_conditioned:
         report["alignment_warning"] = conditioning.warning()

@@ -15,7 +15,7 @@ from scenevggt.errors import InputError
 
 from .trajectory import Trajectory
 
-POSE_CHANNELS = {"raw": T.POSE_RAW, "smoothed": T.POSE_SMOOTHED, "gt": T.GT_POSE}
+POSE_CHANNELS = {"raw": T.POSE_RAW, "smoothed": T.POSE_SMOOTHED, "final": T.POSE_FINAL, "gt": T.GT_POSE}
 
 
 def read_tum(path: str | os.PathLike) -> Trajectory:
@@ -51,7 +51,7 @@ def read_mcap_trajectory(path: str | os.PathLike, topic: str) -> Trajectory:
 
 
 def load_trajectory(path: str | os.PathLike, which: str = "raw") -> Trajectory:
-    """`.txt`/`.tum` -> TUM text; an MCAP -> its `which` pose channel (raw / smoothed / gt)."""
+    """`.txt`/`.tum` -> TUM text; an MCAP -> its `which` pose channel (raw / smoothed / final / gt)."""
     p = Path(path)
     if p.suffix.lower() in (".txt", ".tum", ".csv"):
         return read_tum(p)

@@ -8,7 +8,8 @@ edge, and the graph (odometry edges between consecutive keyframes, loop edges) i
 Open3D's robust Levenberg-Marquardt, whose line process prunes loop edges that disagree with the rest.
 Emitted poses are never rewritten: what is tracked after an optimisation sees its correction, and so do the
 frames of the current block not yet emitted, re-expressed through their keyframes' optimised poses
-(`optimised`, the backend's business).
+(`optimised`, the backend's business). After the run, `final_poses` re-expresses every frame the same way
+through the graph's last state: the final trajectory, which later loop closures have corrected too.
 
 Memory and time stay flat in sequence length: the graph holds the last `window` keyframes; the oldest
 of them is the fixed reference of the optimisation.
@@ -98,6 +99,9 @@ class KeyframeGraph:
     optimised: dict[int, np.ndarray] | None = None
     # Images rebuilt from `stored`, by key, least recently used first (`_image`): the same bytes as a fresh rebuild.
     rebuilt: dict[int, OdometryImage] = field(default_factory=dict)
+    # Poses of the keyframes trimmed from the window, as the graph last had them (no optimisation moves them
+    # again): 128 bytes a keyframe, for `final_poses`.
+    retired: dict[int, np.ndarray] = field(default_factory=dict)
 
     def add(self, key: int, image: OdometryImage, pose: np.ndarray, register: Register,
             tracked_from: int | None = None, weak: bool = False) -> np.ndarray:
@@ -143,6 +147,12 @@ class KeyframeGraph:
         if node is not None:
             node.stored = StoredImage.of(image)
             node.live = image if node.live is not None else None
+
+    def final_poses(self) -> dict[int, np.ndarray]:
+        """Every keyframe's pose as the graph has it now: those in the window, and those trimmed from it."""
+        poses = dict(self.retired)
+        poses.update({node.key: node.pose for node in self.nodes})
+        return poses
 
     @property
     def nbytes(self) -> int:
@@ -212,6 +222,8 @@ class KeyframeGraph:
     def _trim(self) -> None:
         if len(self.nodes) <= self.settings.window:
             return
+        for node in self.nodes[:-self.settings.window]:
+            self.retired[node.key] = node.pose
         self.nodes = self.nodes[-self.settings.window:]
         kept = {node.key for node in self.nodes}
         self.edges = [e for e in self.edges if e.source in kept and e.target in kept]

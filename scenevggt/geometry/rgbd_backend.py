@@ -6,6 +6,8 @@ poses are that track seen from the list's first frame. So block boundaries add n
 anchors each list on the raw keyframe pose (`ListPrediction.continuous`). Where the pose graph closed a loop
 while a list's new frames were tracked, the frames tracked before it are moved with their keyframes to where
 the graph put them (`rgbd_reanchor`): the whole block leaves in the graph's latest state, at no extra latency.
+After the run, `revised_poses` moves every frame with its keyframe to the graph's last state (the final
+trajectory: loops closed after a block left correct it too).
 Colour frames without depth are tracked photometrically against the last frame with depth; they get no depth
 (confidence at the floor, so they add nothing to the map) and are counted in `colour_only_frames`.
 """
@@ -79,6 +81,8 @@ class RGBDBackend:
         self._lock = threading.Lock()
         self._depth_worker: ThreadPoolExecutor | None = None
         self._track_worker: ThreadPoolExecutor | None = None
+        # Every listed frame's anchor for `revised_poses`: its keyframe, its pose relative to it, the pose listed.
+        self._anchors: dict[int, tuple[int | None, np.ndarray | None, np.ndarray]] = {}
 
     @property
     def failures(self) -> int:
@@ -126,6 +130,19 @@ class RGBDBackend:
             self._track_worker = self._depth_worker = None
             self._pending.clear()
 
+    def revised_poses(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """Frame index -> (the pose listed, the pose now) for every frame listed so far, re-expressed through its
+        keyframe's pose in the graph's last state (`KeyframeGraph.final_poses`): loops closed after a frame
+        left correct it too. Frames that hang from no keyframe keep their pose."""
+        keyframes = self.tracker.graph.final_poses()
+        out = {}
+        for index, (keyframe, T_keyframe_camera, listed) in self._anchors.items():
+            now = listed
+            if keyframe is not None and T_keyframe_camera is not None and keyframe in keyframes:
+                now = keyframes[keyframe] @ T_keyframe_camera
+            out[index] = (listed, now)
+        return out
+
     def predict(self, frames: list[Frame]) -> ListPrediction:
         t0 = time.perf_counter()
         depth_s = odometry_s = 0.0
@@ -157,6 +174,8 @@ class RGBDBackend:
             for index, tracked in new:
                 if tracked.optimised is not last.optimised:  # an optimisation came after it
                     self._poses[index] = reanchored(tracked.result, last.optimised)
+        for index, tracked in new:
+            self._anchors[index] = (tracked.result.keyframe, tracked.result.T_keyframe_camera, self._poses[index])
         t1 = time.perf_counter()
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
         depth = np.stack(depths).astype(np.float32, copy=False)  # float32 already: no second 13 MB copy

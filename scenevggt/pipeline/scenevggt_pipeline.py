@@ -65,6 +65,8 @@ class SceneVGGTPipeline:
         self._block: list[Frame] = []
         self._block_index = 0
         self._last_timestamp: int | None = None
+        # Every emitted frame: index -> (time, raw pose), for `final_trajectory` (136 bytes a frame)
+        self._emitted: dict[int, tuple[int, np.ndarray]] = {}
 
     #: What the two pose outputs mean (for output metadata and readers).
     POSE_DESCRIPTION = {
@@ -72,6 +74,9 @@ class SceneVGGTPipeline:
                     "the map is unprojected with it",
         "pose_smoothed": "the raw poses after CCMA per block (Hann kernel); the keyframes' smoothed poses "
                          "anchor the next block's alignment (geometry.anchor_pose)",
+        "pose_final": "the raw poses as the backend's last state has them, written after the last block: the "
+                      "rgbd backend moves each frame with its keyframe where the pose graph's later loop "
+                      "closures put it; other backends keep the raw poses",
     }
 
     @property
@@ -94,6 +99,22 @@ class SceneVGGTPipeline:
     def finish(self) -> BlockResult | None:
         """The trailing partial block is processed too (the authors' code drops it)."""
         return self._process_block() if self._block else None
+
+    def final_trajectory(self) -> list[tuple[int, np.ndarray]]:
+        """(time, T_world_camera) of every frame emitted so far, in time order, as the backend's last state has
+        it: a backend that revises poses after they left (`revised_poses`: the rgbd backend's pose graph
+        closing later loops) moves each raw pose by its revision, re-expressed in the world the block was
+        aligned in; others keep the raw poses."""
+        revise = getattr(self.backend, "revised_poses", None)
+        revised = revise() if revise is not None else {}
+        out = []
+        for index, (t, T_raw) in sorted(self._emitted.items(), key=lambda item: item[1][0]):
+            pose = T_raw
+            if index in revised:
+                listed, now = revised[index]
+                pose = T_raw @ np.linalg.inv(listed) @ now
+            out.append((t, pose))
+        return out
 
     def prefetch(self, frame: Frame) -> None:
         """A frame that will be pushed next (drivers that read ahead announce each frame, in push order): a
@@ -134,6 +155,8 @@ class SceneVGGTPipeline:
                            T_world_camera_smoothed=geometry.T_world_camera_smoothed[k + i].copy(),
                            instance_ids=instance_ids[i] if i < len(instance_ids) else None)
                  for i, f in enumerate(block)]
+        for pose in poses:
+            self._emitted[pose.frame_index] = (pose.timestamp_ns, pose.T_world_camera_raw)
         diagnostics: dict[str, Any] = {f"geometry.{name}": float(v) for name, v in stage.timings.items()}
         diagnostics.update({
             "geometry.total_s": t_geometry - t_start,

@@ -17,8 +17,8 @@ from scenevggt.errors import ConfigError
 # short names for `--no-output NAME`
 OUTPUT_NAMES: dict[str, tuple[str, ...]] = {
     "tf": (T.TF, T.TF_STATIC, T.TF_GROUNDTRUTH),
-    "pose": (T.POSE_RAW, T.POSE_SMOOTHED),
-    "trajectory": (T.TRAJECTORY_RAW, T.TRAJECTORY_SMOOTHED, T.TRAJECTORY_GT, T.POSE_ERROR),
+    "pose": (T.POSE_RAW, T.POSE_SMOOTHED, T.POSE_FINAL),
+    "trajectory": (T.TRAJECTORY_RAW, T.TRAJECTORY_SMOOTHED, T.TRAJECTORY_GT, T.TRAJECTORY_FINAL, T.POSE_ERROR),
     "instances": (T.OUT_INSTANCE_IMAGE,),
     "map": (T.MAP_POINTS, T.MAP_ACCUMULATED),
     "objects": (T.OBJECTS_SCENE,),

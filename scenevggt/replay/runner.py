@@ -198,7 +198,8 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
     staging = incomplete_path(target)
     described = getattr(pipeline, "POSE_DESCRIPTION", {})  # the file itself says which pose is which
     channel_metadata = {topic: {"meaning": described[key]} for topic, key in
-                        ((T.POSE_RAW, "pose_raw"), (T.POSE_SMOOTHED, "pose_smoothed")) if key in described}
+                        ((T.POSE_RAW, "pose_raw"), (T.POSE_SMOOTHED, "pose_smoothed"), (T.POSE_FINAL, "pose_final"))
+                        if key in described}
     writer = McapWriter(staging, metadata, metadata_name=T.REPLAY_METADATA, force=True,
                         compression=options.compression, channel_metadata=channel_metadata)
     scene = ObjectSceneEncoder()
@@ -264,7 +265,10 @@ def replay(input_path: str | os.PathLike, output_path: str | os.PathLike, config
         if copier:
             copier.write_until(writer, None)
         fit = groundtruth_fit(viewer.matched_poses())
-        for topic, message, t in viewer.final_messages(set(options.outputs), *(fit or (None, ()))):
+        final = getattr(pipeline, "final_trajectory", None)
+        final_poses = final() if final is not None else []
+        for topic, message, t in viewer.final_messages(set(options.outputs), *(fit or (None, ())),
+                                                       final_poses=final_poses):
             writer.write(topic, message, t)
         writer.metadata.update({"complete": str(complete).lower(), "frames_processed": str(frames),
                                 "blocks": str(blocks)})
