@@ -70,21 +70,13 @@ def test_from_far_off_starts_it_lands_at_least_as_near_the_truth(frames_with_tru
 def test_coarse_levels_stop_once_their_steps_are_small(frames_with_truth, monkeypatch):
     """Consecutive pairs, each from the previous pair's answer (as the tracker's motion model would start it)."""
     iterations: dict[int, list[int]] = {}
-    exp, refine = subpixel_odometry._exp, odometry_pyramid.refine_hybrid
-    count = [0]
-
-    def counted_exp(xi):
-        count[0] += 1
-        return exp(xi)
 
     def counted_refine(source, target, K, T, max_iterations, *args):
-        count[0] = 0
-        out = refine(source, target, K, T, max_iterations, *args)
-        iterations.setdefault(target.grey_gradients_depth.shape[1], []).append(count[0])
-        assert count[0] <= max_iterations
-        return out
+        T, fitness, count = subpixel_odometry.refine_hybrid_counted(source, target, K, T, max_iterations, *args)
+        iterations.setdefault(target.grey_gradients_depth.shape[1], []).append(count)
+        assert 1 <= count <= max_iterations
+        return T, fitness
 
-    monkeypatch.setattr(subpixel_odometry, "_exp", counted_exp)
     monkeypatch.setattr(odometry_pyramid, "refine_hybrid", counted_refine)
     guess = np.eye(4)
     for (a, _), (b, _) in zip(frames_with_truth, frames_with_truth[1:]):

@@ -117,7 +117,68 @@ def test_target_maps_mark_holes_and_their_neighbours_invalid_and_sources_take_a_
     assert valid[10, 14] == 0 and valid[9:12, 13:16].sum() == 0 and valid.sum() == 20 * 30 - 9
     assert np.all(maps.grey_gradients_depth[..., 3][valid == 0] == 0)
     points = source_points(depth, np.zeros((20, 30), np.float32), np.array([[25, 0, 15], [0, 25, 10], [0, 0, 1.0]]))
-    assert points.real.sum() == 20 * 30 // 2 - 1 and points.xyz.shape[1] % 1024 == 0 and points.pixels == 300
+    assert points.xyz.shape == (3, 20 * 30 // 2 - 1) and points.grey.shape == (299,) and points.pixels == 300
     u = points.xyz[0, :299] / points.xyz[2, :299] * 25 + 15
     v = points.xyz[1, :299] / points.xyz[2, :299] * 25 + 10
     assert np.allclose((np.round(u) + np.round(v)) % 2, 0)  # pixels whose row + column is even
+
+
+def _reference_step(points, maps, K, T, trunc, depth_delta, intensity_delta):
+    """One Gauss-Newton step written out in numpy, the slow and obvious way: the compiled loop must agree."""
+    import cv2
+
+    first, second = maps.grey_gradients_depth.astype(np.float64), maps.depth_gradients_valid.astype(np.float64)
+    rows, cols = first.shape[:2]
+    R, t = T[:3, :3].astype(np.float32), T[:3, 3].astype(np.float32)
+    p = (R @ points.xyz + t[:, None]).astype(np.float32)
+    z32 = p[2]
+    u32 = np.float32(K[0, 0]) * p[0] * (np.float32(1) / z32) + np.float32(K[0, 2])
+    v32 = np.float32(K[1, 1]) * p[1] * (np.float32(1) / z32) + np.float32(K[1, 2])
+    keep = (z32 > 0) & (u32 >= 0) & (u32 <= cols - 1) & (v32 >= 0) & (v32 <= rows - 1)
+    x, y, z, u, v = (c[keep].astype(np.float64) for c in (p[0], p[1], z32, u32, v32))
+    u0, v0 = u.astype(int), v.astype(int)
+    a, b = u - u0, v - v0
+    u1, v1 = np.where(a > 0, u0 + 1, u0), np.where(b > 0, v0 + 1, v0)
+    w = [(1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b]
+
+    def sample(image, c):
+        return w[0] * image[v0, u0, c] + w[1] * image[v0, u1, c] + w[2] * image[v1, u0, c] + w[3] * image[v1, u1, c]
+
+    diff = sample(first, 3) - z
+    ok = (sample(second, 2) > 0.999) & (np.abs(diff) <= trunc)
+    sl = np.sqrt(0.5)
+    fxz, fyz = K[0, 0] * sl / z, K[1, 1] * sl / z
+    H, g = np.zeros((6, 6)), np.zeros(6)
+    for r, ga, gb, delta, depth_term in (((sample(first, 0) - points.grey[keep]) * sl, sample(first, 1),
+                                          sample(first, 2), intensity_delta, False),
+                                         (diff * sl, sample(second, 0), sample(second, 1), depth_delta, True)):
+        c0, c1 = ga * fxz, gb * fyz
+        c2 = -(c0 * x + c1 * y) / z
+        J = np.stack([y * c2 - z * c1, z * c0 - x * c2, x * c1 - y * c0, c0, c1, c2])
+        if depth_term:
+            J[0] -= y * sl
+            J[1] += x * sl
+            J[5] -= sl
+        weight = np.minimum(1.0, delta / np.maximum(np.abs(r), 1e-30)) * ok
+        H += (J * weight) @ J.T
+        g += (J * weight) @ r
+    xi = -np.linalg.solve(H, g)
+    E = np.eye(4)
+    E[:3, :3] = cv2.Rodrigues(xi[:3].reshape(3, 1))[0]
+    E[:3, 3] = xi[3:]
+    return E @ T, ok.sum() / points.pixels
+
+
+def test_the_compiled_step_is_the_normal_equations_written_out(ideal_frames):
+    (rgb_a, d_a, K, _), (rgb_b, d_b, _, _) = ideal_frames[0], ideal_frames[2]
+    for level in (0, 2):
+        src = wrap(rgb_a, d_a, K).pyramid(6.0, 0.07).ready(level, ("points",))
+        tgt = wrap(rgb_b, d_b, K).pyramid(6.0, 0.07).ready(level, ("maps",))
+        start = np.eye(4)
+        start[:3, 3] = [0.004, -0.002, 0.003]
+        T, fitness = refine_hybrid(src.tensors["points"], tgt.tensors["maps"], src.K, start, 1, 0.07, 0.05, 0.1)
+        T_ref, fitness_ref = _reference_step(src.tensors["points"], tgt.tensors["maps"], src.K, start, 0.07, 0.05,
+                                             0.1)
+        assert fitness == pytest.approx(fitness_ref, abs=1e-12)
+        assert np.abs(T - start).max() > 1e-4  # it moved
+        np.testing.assert_allclose(T, T_ref, atol=1e-9)
