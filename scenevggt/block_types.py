@@ -83,3 +83,13 @@ class BlockResult:
     events: list[ChangeEvent] = field(default_factory=list)
     seats: list[SeatAnswer] = field(default_factory=list)
     diagnostics: dict[str, Any] = field(default_factory=dict)  # timings / memory (floats), frame lists: not deterministic
+
+
+@dataclass
+class RevisedPoses:
+    """Poses a backend gave out, and where its last state has them (a pose graph's later loop closures): per frame
+    index, the pose as listed and the pose now, both (n, 4, 4) in the backend's world."""
+
+    frames: np.ndarray  # (n,) int64 frame indices
+    listed: np.ndarray
+    now: np.ndarray

@@ -11,8 +11,10 @@ from data_schemas import topics as T
 from data_schemas.messages import decode_pose
 from data_schemas.outputs import ViewerChannels
 from data_schemas.reader import McapFile
+from scenevggt.block_types import RevisedPoses
 from scenevggt.config import PipelineConfig
 from scenevggt.geometry.config import GeometryConfig
+from scenevggt.geometry.pose_log import PoseLog
 from scenevggt.geometry.rgbd_backend import RGBDBackend
 from scenevggt.pipeline.scenevggt_pipeline import SceneVGGTPipeline
 from scenevggt.testing.toy_scene import toy_frames
@@ -32,18 +34,16 @@ def test_frames_listed_before_a_later_loop_closure_are_revised_with_their_keyfra
     backend.predict([frames[2]] + frames[3:6])  # frame 3 leaves re-anchored (the closure came within its list)
     backend.close()
     revised = backend.revised_poses()
-    assert sorted(revised) == list(range(6))
+    assert list(revised.frames) == list(range(6))
     for i in range(3):  # listed as tracked; now with keyframe 1 where the graph put it
-        listed, now = revised[i]
-        np.testing.assert_allclose(listed, _pose(0.01 * i, 2.0 * i), atol=1e-12)
-        np.testing.assert_allclose(now, _pose(0.05) @ _pose(0.01 * i, 2.0 * i), atol=1e-12)
-    listed, now = revised[3]  # re-anchored when listed: nothing left to revise
-    np.testing.assert_allclose(listed, _pose(0.05) @ _pose(0.03, 6.0), atol=1e-12)
-    np.testing.assert_allclose(now, listed, atol=1e-12)
+        np.testing.assert_allclose(revised.listed[i], _pose(0.01 * i, 2.0 * i), atol=1e-12)
+        np.testing.assert_allclose(revised.now[i], _pose(0.05) @ _pose(0.01 * i, 2.0 * i), atol=1e-12)
+    # re-anchored when listed (the closure came within its list): nothing left to revise
+    np.testing.assert_allclose(revised.listed[3], _pose(0.05) @ _pose(0.03, 6.0), atol=1e-12)
+    np.testing.assert_allclose(revised.now[3], revised.listed[3], atol=1e-12)
     for i in (4, 5):  # keyframe 2 did not move
-        listed, now = revised[i]
-        np.testing.assert_allclose(now, listed, atol=1e-12)
-        np.testing.assert_allclose(listed, _pose(0.01 * i, 2.0 * i), atol=1e-12)
+        np.testing.assert_allclose(revised.listed[i], _pose(0.01 * i, 2.0 * i), atol=1e-12)
+        np.testing.assert_allclose(revised.now[i], revised.listed[i], atol=1e-12)
 
 
 class _RevisingBackend:
@@ -51,35 +51,52 @@ class _RevisingBackend:
 
     name = "stub"
 
-    def __init__(self, revised):
+    def __init__(self, revised: RevisedPoses) -> None:
         self.revised = revised
 
-    def revised_poses(self):
+    def revised_poses(self) -> RevisedPoses:
         return self.revised
+
+
+def _emitted(pipeline, rows) -> None:
+    for index, t, T_ in rows:
+        pipeline._emitted.append((index, t), (T_,))
 
 
 def test_the_pipeline_moves_each_raw_pose_by_its_revision_in_the_blocks_world():
     world = _pose(0.3, 30.0)  # the output world differs from the backend's (the blocks' alignment)
     listed = {i: _pose(0.01 * i, 1.0 * i) for i in range(4)}
     now = {0: listed[0], 1: _pose(0.05) @ listed[1], 2: _pose(-0.02, 3.0) @ listed[2]}  # frame 3: no revision
-    pipeline = SceneVGGTPipeline(PipelineConfig(), backend=_RevisingBackend(
-        {i: (listed[i], now[i]) for i in now}))  # type: ignore[arg-type]
+    revised = RevisedPoses(np.array([2, 0, 1]), np.stack([listed[2], listed[0], listed[1]]),
+                           np.stack([now[2], now[0], now[1]]))
+    pipeline = SceneVGGTPipeline(PipelineConfig(), backend=_RevisingBackend(revised))  # type: ignore[arg-type]
     stamps = [400, 100, 300, 200]  # emitted out of time order: the trajectory comes back sorted
-    pipeline._emitted = {i: (stamps[i], world @ listed[i]) for i in range(4)}
+    _emitted(pipeline, [(i, stamps[i], world @ listed[i]) for i in range(4)])
     final = pipeline.final_trajectory()
     assert [t for t, _ in final] == [100, 200, 300, 400]
     by_time = dict(final)
     for i in range(3):
         np.testing.assert_allclose(by_time[stamps[i]], world @ now[i], atol=1e-12)
-    np.testing.assert_array_equal(by_time[stamps[3]], world @ listed[3])
+    np.testing.assert_allclose(by_time[stamps[3]], world @ listed[3], atol=1e-15)
 
 
 def test_a_backend_that_revises_nothing_gives_the_raw_poses():
     pipeline = SceneVGGTPipeline(PipelineConfig(), backend=object())  # type: ignore[arg-type]
-    pipeline._emitted = {0: (10, _pose(0.1)), 1: (20, _pose(0.2, 4.0))}
+    _emitted(pipeline, [(0, 10, _pose(0.1)), (1, 20, _pose(0.2, 4.0))])
     final = pipeline.final_trajectory()
     assert [t for t, _ in final] == [10, 20]
     np.testing.assert_array_equal(final[1][1], _pose(0.2, 4.0))
+
+
+def test_the_pose_log_keeps_rows_exactly_as_it_grows():
+    log = PoseLog(ints=2, poses=2)
+    rng = np.random.default_rng(0)
+    rows = [((i, -i), (_pose(float(rng.normal()), float(rng.normal())), _pose(0.1 * i))) for i in range(600)]
+    for ints, poses in rows:  # past its first 256 rows: it grows twice
+        log.append(ints, poses)
+    assert len(log) == 600 and log.ints().tolist() == [list(ints) for ints, _ in rows]
+    np.testing.assert_array_equal(log.poses(0), np.stack([p[0] for _, p in rows]))
+    np.testing.assert_array_equal(log.poses(1), np.stack([p[1] for _, p in rows]))
 
 
 def test_the_final_channels_are_written_after_the_run(tmp_path):

@@ -23,9 +23,10 @@ import numpy as np
 
 from data_schemas.records import Frame
 
-from scenevggt.block_types import ListPrediction, TrackResult
+from scenevggt.block_types import ListPrediction, RevisedPoses, TrackResult
 from .config import GeometryConfig
 from .flow_tracks import track_points
+from .pose_log import PoseLog
 from .rgbd_odometry import downsample
 from .rgbd_tracker import KeyframeTracker, TrackedFrame, TrackerSettings, reanchored
 from .sensor_depth import depth_confidence, depth_on_colour_grid, device_confidence_on_colour_grid
@@ -81,8 +82,9 @@ class RGBDBackend:
         self._lock = threading.Lock()
         self._depth_worker: ThreadPoolExecutor | None = None
         self._track_worker: ThreadPoolExecutor | None = None
-        # Every listed frame's anchor for `revised_poses`: its keyframe, its pose relative to it, the pose listed.
-        self._anchors: dict[int, tuple[int | None, np.ndarray | None, np.ndarray]] = {}
+        # Every listed frame's anchor for `revised_poses`: (index, its keyframe or -1), (its pose relative to that
+        # keyframe, the pose listed)
+        self._anchors = PoseLog(ints=2, poses=2)
 
     @property
     def failures(self) -> int:
@@ -130,18 +132,18 @@ class RGBDBackend:
             self._track_worker = self._depth_worker = None
             self._pending.clear()
 
-    def revised_poses(self) -> dict[int, tuple[np.ndarray, np.ndarray]]:
-        """Frame index -> (the pose listed, the pose now) for every frame listed so far, re-expressed through its
-        keyframe's pose in the graph's last state (`KeyframeGraph.final_poses`): loops closed after a frame
-        left correct it too. Frames that hang from no keyframe keep their pose."""
+    def revised_poses(self) -> RevisedPoses:
+        """Every frame listed so far, as listed and as it is now: re-expressed through its keyframe's pose in the
+        graph's last state (`KeyframeGraph.final_poses`), so loops closed after a frame left correct it too.
+        Frames that hang from no keyframe keep their pose."""
         keyframes = self.tracker.graph.final_poses()
-        out = {}
-        for index, (keyframe, T_keyframe_camera, listed) in self._anchors.items():
-            now = listed
-            if keyframe is not None and T_keyframe_camera is not None and keyframe in keyframes:
-                now = keyframes[keyframe] @ T_keyframe_camera
-            out[index] = (listed, now)
-        return out
+        rows = self._anchors.ints()
+        T_keyframe_camera, listed = self._anchors.poses(0), self._anchors.poses(1)
+        now = listed.copy()
+        for i, keyframe in enumerate(rows[:, 1]):
+            if keyframe >= 0 and int(keyframe) in keyframes:
+                now[i] = keyframes[int(keyframe)] @ T_keyframe_camera[i]
+        return RevisedPoses(rows[:, 0].copy(), listed, now)
 
     def predict(self, frames: list[Frame]) -> ListPrediction:
         t0 = time.perf_counter()
@@ -175,7 +177,10 @@ class RGBDBackend:
                 if tracked.optimised is not last.optimised:  # an optimisation came after it
                     self._poses[index] = reanchored(tracked.result, last.optimised)
         for index, tracked in new:
-            self._anchors[index] = (tracked.result.keyframe, tracked.result.T_keyframe_camera, self._poses[index])
+            keyframe, relative = tracked.result.keyframe, tracked.result.T_keyframe_camera
+            if keyframe is None or relative is None:
+                keyframe, relative = -1, np.eye(4)
+            self._anchors.append((index, keyframe), (relative, self._poses[index]))
         t1 = time.perf_counter()
         self._depths = {f.index: (d, c) for f, d, c in zip(frames, depths, confs)}
         depth = np.stack(depths).astype(np.float32, copy=False)  # float32 already: no second 13 MB copy

@@ -16,10 +16,11 @@ import numpy as np
 
 from data_schemas.records import Frame
 from scenevggt.config import PipelineConfig
-from scenevggt.block_types import BlockGeometry, BlockResult, FramePose
+from scenevggt.block_types import BlockGeometry, BlockResult, FramePose, RevisedPoses
 from scenevggt.errors import PipelineError
 from scenevggt.geometry.backend import GeometryBackend
 from scenevggt.geometry.backends import build_backend
+from scenevggt.geometry.pose_log import PoseLog
 from scenevggt.geometry.stream import GeometryStream
 from scenevggt.geometry.unproject import unproject
 from scenevggt.geometry.voxel_map import VoxelMap
@@ -65,8 +66,7 @@ class SceneVGGTPipeline:
         self._block: list[Frame] = []
         self._block_index = 0
         self._last_timestamp: int | None = None
-        # Every emitted frame: index -> (time, raw pose), for `final_trajectory` (136 bytes a frame)
-        self._emitted: dict[int, tuple[int, np.ndarray]] = {}
+        self._emitted = PoseLog(ints=2, poses=1)  # every emitted frame: (index, time), (raw pose), for the end
 
     #: What the two pose outputs mean (for output metadata and readers).
     POSE_DESCRIPTION = {
@@ -105,16 +105,18 @@ class SceneVGGTPipeline:
         it: a backend that revises poses after they left (`revised_poses`: the rgbd backend's pose graph
         closing later loops) moves each raw pose by its revision, re-expressed in the world the block was
         aligned in; others keep the raw poses."""
+        rows = self._emitted.ints()
+        poses = self._emitted.poses(0)
         revise = getattr(self.backend, "revised_poses", None)
-        revised = revise() if revise is not None else {}
-        out = []
-        for index, (t, T_raw) in sorted(self._emitted.items(), key=lambda item: item[1][0]):
-            pose = T_raw
-            if index in revised:
-                listed, now = revised[index]
-                pose = T_raw @ np.linalg.inv(listed) @ now
-            out.append((t, pose))
-        return out
+        if revise is not None:
+            revised: RevisedPoses = revise()
+            where = {int(f): i for i, f in enumerate(revised.frames)}
+            for i, index in enumerate(rows[:, 0]):
+                j = where.get(int(index))
+                if j is not None:
+                    poses[i] = poses[i] @ np.linalg.inv(revised.listed[j]) @ revised.now[j]
+        order = np.argsort(rows[:, 1], kind="stable")
+        return [(int(rows[i, 1]), poses[i]) for i in order]
 
     def prefetch(self, frame: Frame) -> None:
         """A frame that will be pushed next (drivers that read ahead announce each frame, in push order): a
@@ -156,7 +158,7 @@ class SceneVGGTPipeline:
                            instance_ids=instance_ids[i] if i < len(instance_ids) else None)
                  for i, f in enumerate(block)]
         for pose in poses:
-            self._emitted[pose.frame_index] = (pose.timestamp_ns, pose.T_world_camera_raw)
+            self._emitted.append((pose.frame_index, pose.timestamp_ns), (pose.T_world_camera_raw,))
         diagnostics: dict[str, Any] = {f"geometry.{name}": float(v) for name, v in stage.timings.items()}
         diagnostics.update({
             "geometry.total_s": t_geometry - t_start,
