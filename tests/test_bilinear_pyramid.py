@@ -9,41 +9,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
-from data_schemas.records import CameraIntrinsics
 from scenevggt.geometry import odometry_pyramid, subpixel_odometry
-from scenevggt.geometry.rgbd_odometry import ITERATIONS, downsample, register, wrap
+from rpy_fixture import rpy_frames
+from scenevggt.geometry.rgbd_odometry import ITERATIONS, register, wrap
 
-TUM_FR1 = CameraIntrinsics(640, 480, 517.3, 516.5, 318.6, 255.3)
 GAP = 3  # frames between the two of a pair
 
 
 @pytest.fixture(scope="module")
 def frames_with_truth(fixtures_dir: Path) -> list[tuple[tuple, np.ndarray]]:
     """Every third frame at the tracker's 320 px: (colour, depth, K) and the true camera-to-world pose."""
-    folder = fixtures_dir / "tum_fr1_rpy_first90"
-
-    def rows(name: str) -> list[list[str]]:
-        return [line.split() for line in (folder / name).read_text().splitlines() if not line.startswith("#")]
-
-    depths = [(float(t), p) for t, p in rows("depth.txt")]
-    truth = np.array([[float(x) for x in row] for row in rows("groundtruth.txt")])
-    out = []
-    for t, path in [(float(t), p) for t, p in rows("rgb.txt")][::GAP]:
-        _, depth_path = min(depths, key=lambda d: abs(d[0] - t))
-        rgb = cv2.cvtColor(cv2.imread(str(folder / path)), cv2.COLOR_BGR2RGB)
-        raw = cv2.imread(str(folder / depth_path), cv2.IMREAD_UNCHANGED).astype(np.float32) / 5000.0
-        depth = np.where(raw > 0, raw, np.nan).astype(np.float32)
-        row = truth[np.argmin(np.abs(truth[:, 0] - t))]  # 100 Hz motion capture: within 5 ms
-        T = np.eye(4)
-        T[:3, :3] = Rotation.from_quat(row[4:8]).as_matrix()
-        T[:3, 3] = row[1:4]
-        out.append((downsample(rgb, depth, TUM_FR1, 320), T))
-    return out
+    return rpy_frames(fixtures_dir, step=GAP)
 
 
 def _from_identity(pairs, subpixel: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -72,10 +51,10 @@ def test_coarse_levels_stop_once_their_steps_are_small(frames_with_truth, monkey
     iterations: dict[int, list[int]] = {}
 
     def counted_refine(source, target, K, T, max_iterations, *args):
-        T, fitness, count = subpixel_odometry.refine_hybrid_counted(source, target, K, T, max_iterations, *args)
+        T, fitness, count = subpixel_odometry.refine_hybrid(source, target, K, T, max_iterations, *args)
         iterations.setdefault(target.grey_gradients_depth.shape[1], []).append(count)
         assert 1 <= count <= max_iterations
-        return T, fitness
+        return T, fitness, count
 
     monkeypatch.setattr(odometry_pyramid, "refine_hybrid", counted_refine)
     guess = np.eye(4)

@@ -16,12 +16,12 @@ import numpy as np
 import pytest
 
 from data_schemas.records import CameraIntrinsics
+from rpy_fixture import rpy_frames
 from scenevggt.geometry.keyframe_graph import _side_by_side
 from scenevggt.geometry.odometry_pyramid import pyrdown_depth, pyrdown_image, sobel
-from scenevggt.geometry.rgbd_odometry import (OdometryImage, downsample, register, register_colour_only,
+from scenevggt.geometry.rgbd_odometry import (OdometryImage, register, register_colour_only,
                                               valid_depth_fraction, wrap)
 
-TUM_FR1 = CameraIntrinsics(640, 480, 517.3, 516.5, 318.6, 255.3)
 
 
 def _reference_pyrdown_depth(depth: np.ndarray, depth_diff: float) -> np.ndarray:
@@ -73,21 +73,7 @@ def test_image_pyramid_matches_open3ds_to_a_rounding_and_the_gradients_are_its_o
 @pytest.fixture(scope="module")
 def real_frames(fixtures_dir: Path) -> list[tuple[np.ndarray, np.ndarray, CameraIntrinsics]]:
     """Real fr1/rpy frames (each colour with its nearest depth) at the tracker's 320 px working width."""
-    folder = fixtures_dir / "tum_fr1_rpy_first90"
-
-    def listed(name: str) -> list[tuple[float, str]]:
-        rows = [line.split() for line in (folder / name).read_text().splitlines() if not line.startswith("#")]
-        return [(float(t), path) for t, path in rows]
-
-    depths = listed("depth.txt")
-    frames = []
-    for t, path in listed("rgb.txt")[:24:3]:
-        _, depth_path = min(depths, key=lambda d: abs(d[0] - t))
-        rgb = cv2.cvtColor(cv2.imread(str(folder / path)), cv2.COLOR_BGR2RGB)
-        raw = cv2.imread(str(folder / depth_path), cv2.IMREAD_UNCHANGED).astype(np.float32) / 5000.0
-        depth = np.where(raw > 0, raw, np.nan).astype(np.float32)
-        frames.append(downsample(rgb, depth, TUM_FR1, 320))
-    return frames
+    return [frame for frame, _ in rpy_frames(fixtures_dir, step=3, stop=24)]
 
 
 def _open3d_multi_scale(source: OdometryImage, target: OdometryImage, init_T_source_target: np.ndarray | None = None,

@@ -60,7 +60,7 @@ def test_from_a_nudged_pose_it_lands_nearer_the_truth_than_the_nearest_pixel_ker
     start = truth @ nudge
     src = a.pyramid(6.0, 0.07).ready(0, ("points",))
     tgt = b.pyramid(6.0, 0.07).ready(0, ("maps",))
-    T, fitness = refine_hybrid(src.tensors["points"], tgt.tensors["maps"], src.K, np.linalg.inv(start), 10, 0.07,
+    T, fitness, _ = refine_hybrid(src.tensors["points"], tgt.tensors["maps"], src.K, np.linalg.inv(start), 10, 0.07,
                                0.05, 0.1)
     nearest = register(a, b, start, iterations=(10,), subpixel=False)
 
@@ -176,7 +176,7 @@ def test_the_compiled_step_is_the_normal_equations_written_out(ideal_frames):
         tgt = wrap(rgb_b, d_b, K).pyramid(6.0, 0.07).ready(level, ("maps",))
         start = np.eye(4)
         start[:3, 3] = [0.004, -0.002, 0.003]
-        T, fitness = refine_hybrid(src.tensors["points"], tgt.tensors["maps"], src.K, start, 1, 0.07, 0.05, 0.1)
+        T, fitness, _ = refine_hybrid(src.tensors["points"], tgt.tensors["maps"], src.K, start, 1, 0.07, 0.05, 0.1)
         T_ref, fitness_ref = _reference_step(src.tensors["points"], tgt.tensors["maps"], src.K, start, 0.07, 0.05,
                                              0.1)
         assert fitness == pytest.approx(fitness_ref, abs=1e-12)

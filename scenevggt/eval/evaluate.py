@@ -98,21 +98,23 @@ def evaluate(estimate: str | os.PathLike, ground_truth: str | os.PathLike,
         "estimate": str(est_path), "ground_truth": str(gt_path), "pose_channel": options.pose,
         "reference_poses": len(gt), **trajectory, "warnings": [],
     }
-    metric = _is_mcap(gt_path) and T.DEPTH_IMAGE in McapFile(gt_path).topics()
+    gt_topics = McapFile(gt_path).topics() if _is_mcap(gt_path) else set()
+    metric = T.DEPTH_IMAGE in gt_topics
     warning = scale_warning(options.alignment, ate.alignment.scale, metric)
     if warning:
         report["warnings"].append(warning)
-    if options.pose == "raw" and _is_mcap(est_path) and T.POSE_FINAL in McapFile(est_path).topics():
+    est_topics = McapFile(est_path).topics() if _is_mcap(est_path) else set()
+    if options.pose == "raw" and T.POSE_FINAL in est_topics:
         # the same metrics of the final trajectory, beside the raw poses the map and the objects were made with
         report["final"] = _trajectory_metrics(gt, load_trajectory(est_path, "final"), options)[1]
     conditioning = alignment_conditioning(ate.reference.positions, ate.stats["rmse"], options.alignment)
     if conditioning.ill_conditioned:
         report["alignment_warning"] = conditioning.warning()
     timeline = None
-    if _is_mcap(est_path) and T.OBJECT_STATES in McapFile(est_path).topics():
+    if T.OBJECT_STATES in est_topics:
         est_objects = read_timeline(est_path, OUTPUT_TOPICS)
         timeline = est_objects.objects
-        if _is_mcap(gt_path) and T.GT_OBJECTS in McapFile(gt_path).topics():
+        if T.GT_OBJECTS in gt_topics:
             gt_objects = read_timeline(gt_path, GROUND_TRUTH_TOPICS)
             objects_alignment = object_alignment(options.alignment, ate, metric, conditioning.ill_conditioned)
             m = evaluate_objects(gt_objects, est_objects, objects_alignment, options.match_radius_m,

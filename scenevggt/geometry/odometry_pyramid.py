@@ -229,7 +229,7 @@ def _bilinear_multi_scale(source: Pyramid, target: Pyramid, init_source_to_targe
     for i, criterion in enumerate(criteria):
         s = source.ready(n - 1 - i, ("points",))
         t = target.ready(n - 1 - i, ("maps",))
-        T, fitness = refine_hybrid(s.tensors["points"], t.tensors["maps"], s.K, T, criterion.max_iteration,
+        T, fitness, _ = refine_hybrid(s.tensors["points"], t.tensors["maps"], s.K, T, criterion.max_iteration,
                                    loss.depth_outlier_trunc, loss.depth_huber_delta, loss.intensity_huber_delta,
                                    FINEST_TOLERANCE_PX if i == n - 1 else COARSE_TOLERANCE_PX)
     return T, float(fitness)

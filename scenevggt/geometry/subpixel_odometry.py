@@ -82,20 +82,12 @@ def target_maps(depth: np.ndarray, grey: np.ndarray) -> TargetMaps:
 
 def refine_hybrid(source: SourcePoints, target: TargetMaps, K: np.ndarray, T: np.ndarray, max_iterations: int,
                   depth_outlier_trunc: float, depth_huber_delta: float, intensity_huber_delta: float,
-                  tolerance_px: float = 0.01) -> tuple[np.ndarray, float]:
-    """Gauss-Newton from `T` (source camera to target camera): the refined T and Open3D's fitness (inliers over
-    all pixels) at the last linearisation. Stops early when a step moves the image by less than `tolerance_px`.
-    Raises RuntimeError where the system is singular (too few inliers), as Open3D does."""
-    T, fitness, _ = refine_hybrid_counted(source, target, K, T, max_iterations, depth_outlier_trunc,
-                                          depth_huber_delta, intensity_huber_delta, tolerance_px)
-    return T, fitness
-
-
-def refine_hybrid_counted(source: SourcePoints, target: TargetMaps, K: np.ndarray, T: np.ndarray,
-                          max_iterations: int, depth_outlier_trunc: float, depth_huber_delta: float,
-                          intensity_huber_delta: float, tolerance_px: float = 0.01) -> tuple[np.ndarray, float, int]:
-    """`refine_hybrid`, and how many iterations it ran (the compiled loop, `hybrid_kernel.refine`)."""
-    from . import hybrid_kernel
+                  tolerance_px: float = 0.01) -> tuple[np.ndarray, float, int]:
+    """Gauss-Newton from `T` (source camera to target camera), compiled (`hybrid_kernel.refine`): the refined T,
+    Open3D's fitness (inliers over all pixels) at the last linearisation, and the iterations it ran. Stops early
+    when a step moves the image by less than `tolerance_px`. Raises RuntimeError where the system is singular (too
+    few inliers), as Open3D does."""
+    from . import hybrid_kernel  # Numba only where the odometry runs
 
     T, fitness, iterations, status = hybrid_kernel.refine(
         source.xyz, source.grey, target.grey_gradients_depth, target.depth_gradients_valid,
